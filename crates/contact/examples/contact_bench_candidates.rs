@@ -34,6 +34,9 @@ struct Tally {
     run_s: f64,
     stages: usize,
     ok: bool,
+    energy: f64,
+    cone: f64,
+    eq: f64,
 }
 
 impl Tally {
@@ -44,7 +47,22 @@ impl Tally {
         self.run_s += t;
         self.stages += 1;
         self.ok = r.status.completed();
+        self.energy = self.energy.max(r.worst.energy);
+        self.cone = self.cone.max(r.worst.cone);
+        self.eq = self.eq.max(r.worst.equilibrium);
     }
+}
+
+/// Engine settings; env `MAX_SLIP_TURN` (rad) overrides the default turn limit.
+fn settings() -> Settings {
+    let mut s = Settings::default();
+    if let Some(v) = std::env::var("MAX_SLIP_TURN")
+        .ok()
+        .and_then(|s| s.parse().ok())
+    {
+        s.max_slip_turn = v;
+    }
+    s
 }
 
 fn budget() -> f64 {
@@ -56,8 +74,8 @@ fn budget() -> f64 {
 
 fn progress(label: &str, t: &Tally, active: usize, status: &str) {
     println!(
-        "  [{label}] stage {} events {} segments {} solves {} active {active} run {:.2} s ({status})",
-        t.stages, t.events, t.segments, t.solves, t.run_s
+        "  [{label}] stage {} events {} segments {} solves {} active {active} run {:.2} s ({status}); worst energy {:.2e} cone {:.2e} eq {:.2e}",
+        t.stages, t.events, t.segments, t.solves, t.run_s, t.energy, t.cone, t.eq
     );
     std::io::stdout().flush().ok();
 }
@@ -131,7 +149,7 @@ fn block(m_side: usize, mu: f64) {
     let t3 = Instant::now();
     let cond = body.condense().unwrap();
     let t_cond = t3.elapsed().as_secs_f64();
-    let eng = Engine::new(cond, vec![sphere], Settings::default()).unwrap();
+    let eng = Engine::new(cond, vec![sphere], settings()).unwrap();
     let mut st = eng.initial_state();
     eng.reset_energy(&mut st);
     let a = 0.8 * side;
@@ -262,7 +280,7 @@ fn object() {
         finger("right", lx + rf + 2e-4, 1),
         table,
     ];
-    let eng = Engine::new(cond, obstacles, Settings::default()).unwrap();
+    let eng = Engine::new(cond, obstacles, settings()).unwrap();
     let mut st = eng.initial_state();
     eng.reset_energy(&mut st);
     let label = "object";
@@ -321,6 +339,12 @@ fn object() {
             }
         }
     }
+    let f0 = eng.obstacle_force(&st, 0);
+    let f2 = eng.obstacle_force(&st, 2);
+    println!(
+        "final left finger force ({:.6e}, {:.6e}, {:.6e}) N, table ({:.6e}, {:.6e}, {:.6e}) N, dissipation {:.6e} J",
+        f0[0], f0[1], f0[2], f2[0], f2[1], f2[2], st.energy.dissipation
+    );
     println!(
         "| {} | {mu} | {} | {} | settle {ev_settle} ev {run_settle:.3} s | {} | {} | {} | {t_asm:.3} | {t_cond:.3} | {:.2} | {:.1} | {:.2} | {status} |",
         mesh.tets.len(),

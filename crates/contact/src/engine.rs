@@ -378,12 +378,11 @@ struct SlipGeom<const D: usize> {
     tau: SVector<f64, D>,
 }
 
-/// Internal: one right-hand side (targets of the rows, load factors, optional point force).
-struct Rhs<const D: usize> {
+/// Internal: one right-hand side (targets of the rows, load factors).
+struct Rhs {
     targets: Vec<f64>,
     lam: f64,
     beta: f64,
-    point: Option<(usize, SVector<f64, D>)>,
 }
 
 /// Internal: the solution of a saddle system.
@@ -678,149 +677,193 @@ impl<const D: usize> Engine<D> {
         rows
     }
 
-    /// Solves the saddle system for the given rows with right-hand sides built from `targets`
-    /// and load factors (λ, β). Returns `u` and per-candidate forces.
+    /// Column of the saddle matrix for a force direction `h` at candidate `a`:
+    /// `(G M h, Nᵀ h)` over the rows (length rows + modes).
+    fn saddle_column(&self, rows: &[Row<D>], a: usize, h: &SVector<f64, D>, out: &mut [f64]) {
+        let nc = rows.len();
+        let minv = &self.body.minv;
+        let modes = &self.body.modes;
+        let dof = &self.body.dof;
+        // M h restricted to the dofs of each row's node is all that G needs.
+        for (i, ri) in rows.iter().enumerate() {
+            let mut acc = 0.0;
+            for d in 0..D {
+                let gi = ri.g[d];
+                if gi == 0.0 {
+                    continue;
+                }
+                let Some(p) = dof[ri.a][d] else { continue };
+                for e in 0..D {
+                    if h[e] == 0.0 {
+                        continue;
+                    }
+                    let Some(q) = dof[a][e] else { continue };
+                    acc += gi * minv[(p, q)] * h[e];
+                }
+            }
+            out[i] = acc;
+        }
+        for q in 0..self.body.n_modes() {
+            let mut acc = 0.0;
+            for e in 0..D {
+                if let Some(p) = dof[a][e] {
+                    acc += modes[(p, q)] * h[e];
+                }
+            }
+            out[nc + q] = acc;
+        }
+    }
+
+    /// The dense saddle matrix `[G M H, G N; Nᵀ H, 0]` of the rows.
+    fn saddle_matrix(&self, rows: &[Row<D>]) -> Mat<f64> {
+        let nr = self.body.n_modes();
+        let nc = rows.len();
+        let n = nc + nr;
+        let mut a_mat = Mat::<f64>::zeros(n, n);
+        let mut col = vec![0.0; n];
+        for (j, rj) in rows.iter().enumerate() {
+            self.saddle_column(rows, rj.a, &rj.h, &mut col);
+            for i in 0..n {
+                a_mat[(i, j)] = col[i];
+            }
+        }
+        let modes = &self.body.modes;
+        for (i, ri) in rows.iter().enumerate() {
+            for q in 0..nr {
+                let mut acc = 0.0;
+                for d in 0..D {
+                    if let Some(p) = self.body.dof[ri.a][d] {
+                        acc += ri.g[d] * modes[(p, q)];
+                    }
+                }
+                a_mat[(i, nc + q)] = acc;
+            }
+        }
+        a_mat
+    }
+
+    /// Right-hand side `(targets − G M F_ext, −Nᵀ F_ext)` and `M F_ext` for the load factors
+    /// of `rhs`.
+    fn saddle_rhs(&self, st: &State<D>, rows: &[Row<D>], rhs: &Rhs) -> (Vec<f64>, Vec<f64>) {
+        let nr = self.body.n_modes();
+        let nc = rows.len();
+        let m = self.body.m;
+        let (lam, beta) = (rhs.lam, rhs.beta);
+        let me = if beta != 0.0 {
+            self.minv_vec(&st.extra_load)
+        } else {
+            vec![0.0; m]
+        };
+        let ul: Vec<f64> = (0..m)
+            .map(|k| lam * self.body.minv_fhat[k] + beta * me[k])
+            .collect();
+        let mut b = vec![0.0; nc + nr];
+        for (i, ri) in rows.iter().enumerate() {
+            b[i] = rhs.targets[i] - ri.g.dot(&self.node_u(&ul, ri.a));
+        }
+        let modes = &self.body.modes;
+        for q in 0..nr {
+            let mut acc = 0.0;
+            for k in 0..m {
+                acc += modes[(k, q)] * (lam * self.body.fhat[k] + beta * st.extra_load[k]);
+            }
+            b[nc + q] = -acc;
+        }
+        (b, ul)
+    }
+
+    /// Displacement and forces from the saddle unknowns `x` (row multipliers, then mode
+    /// amplitudes): `u = M F_ext + M Σ h_j x_j + N α`.
+    fn saddle_solution(
+        &self,
+        st: &State<D>,
+        rows: &[Row<D>],
+        x: &[f64],
+        ul: &[f64],
+    ) -> Result<Sol<D>, SolveFail> {
+        let nc = rows.len();
+        let m = self.body.m;
+        let dof = &self.body.dof;
+        let mut w = vec![0.0; m];
+        let mut forces = vec![SVector::<f64, D>::zeros(); st.contacts.len()];
+        for (j, rj) in rows.iter().enumerate() {
+            let xj = x[j];
+            if !xj.is_finite() {
+                return Err(SolveFail::Inconsistent);
+            }
+            let mut f = rj.h * xj;
+            for d in 0..D {
+                match dof[rj.a][d] {
+                    Some(p) => w[p] += f[d],
+                    None => f[d] = 0.0,
+                }
+            }
+            forces[rj.a] += f;
+        }
+        let mw = self.minv_vec(&w);
+        let mut u: Vec<f64> = (0..m).map(|k| ul[k] + mw[k]).collect();
+        for q in 0..self.body.n_modes() {
+            let al = x[nc + q];
+            if !al.is_finite() {
+                return Err(SolveFail::Inconsistent);
+            }
+            for (k, uk) in u.iter_mut().enumerate() {
+                *uk += self.body.modes[(k, q)] * al;
+            }
+        }
+        Ok(Sol { u, forces })
+    }
+
+    /// Solves `A x = b` (partial-pivoting LU; a rank-deficient `A` gets the minimum-norm
+    /// least-squares solution, accepted only when consistent, or always with `lsq`).
+    fn dense_solve(a_mat: &Mat<f64>, b: &[f64], lsq: bool) -> Result<Vec<f64>, SolveFail> {
+        let n = a_mat.nrows();
+        if n == 0 {
+            return Ok(vec![]);
+        }
+        let bm = Mat::<f64>::from_fn(n, 1, |i, _| b[i]);
+        let lu = a_mat.partial_piv_lu();
+        let u = lu.U();
+        let mut dmax: f64 = 0.0;
+        let mut dmin = f64::INFINITY;
+        for i in 0..n {
+            dmax = dmax.max(u[(i, i)].abs());
+            dmin = dmin.min(u[(i, i)].abs());
+        }
+        let x = if dmin > 1e-11 * dmax && dmax > 0.0 {
+            lu.solve(&bm)
+        } else {
+            let svd = a_mat.thin_svd().map_err(|_| SolveFail::Inconsistent)?;
+            let x = svd.pseudoinverse() * &bm;
+            if !lsq {
+                let r = a_mat * &x - &bm;
+                if !(r.norm_max() <= 1e-8 * bm.norm_max().max(1e-300)) {
+                    return Err(SolveFail::Inconsistent);
+                }
+            }
+            x
+        };
+        let out: Vec<f64> = (0..n).map(|i| x[(i, 0)]).collect();
+        if out.iter().all(|v| v.is_finite()) {
+            Ok(out)
+        } else {
+            Err(SolveFail::Inconsistent)
+        }
+    }
+
+    /// Solves the saddle system of `rows` for one right-hand side.
     fn solve(
         &self,
         st: &State<D>,
         rows: &[Row<D>],
-        rhs: &[Rhs<D>],
+        rhs: &Rhs,
         solves: &mut usize,
-    ) -> Result<Vec<Sol<D>>, SolveFail> {
+    ) -> Result<Sol<D>, SolveFail> {
         *solves += 1;
-        let nr = self.body.n_modes();
-        let nc = rows.len();
-        let n = nc + nr;
-        let minv = &self.body.minv;
-        let modes = &self.body.modes;
-        let dof = &self.body.dof;
-        let mut a_mat = Mat::<f64>::zeros(n, n);
-        // M h_j restricted to node a_i rows: compute G M H entrywise via D×D blocks.
-        for (j, rj) in rows.iter().enumerate() {
-            for (i, ri) in rows.iter().enumerate() {
-                let mut acc = 0.0;
-                for d in 0..D {
-                    let gi = ri.g[d];
-                    if gi == 0.0 {
-                        continue;
-                    }
-                    let Some(p) = dof[ri.a][d] else { continue };
-                    for e in 0..D {
-                        let hj = rj.h[e];
-                        if hj == 0.0 {
-                            continue;
-                        }
-                        let Some(q) = dof[rj.a][e] else { continue };
-                        acc += gi * minv[(p, q)] * hj;
-                    }
-                }
-                a_mat[(i, j)] = acc;
-            }
-            for q in 0..nr {
-                let mut acc_gn = 0.0;
-                let mut acc_nh = 0.0;
-                for d in 0..D {
-                    if let Some(p) = dof[rj.a][d] {
-                        acc_gn += rj.g[d] * modes[(p, q)];
-                        acc_nh += modes[(p, q)] * rj.h[d];
-                    }
-                }
-                a_mat[(j, nc + q)] = acc_gn;
-                a_mat[(nc + q, j)] = acc_nh;
-            }
-        }
-        let me = self.minv_vec(&st.extra_load);
-        let nrhs = rhs.len();
-        let mut b = Mat::<f64>::zeros(n, nrhs);
-        let mut uload = Vec::with_capacity(nrhs);
-        for (col, r) in rhs.iter().enumerate() {
-            let (lam, beta) = (r.lam, r.beta);
-            let mut fp = vec![0.0; self.body.m];
-            if let Some((a, f)) = &r.point {
-                for d in 0..D {
-                    if let Some(p) = dof[*a][d] {
-                        fp[p] += f[d];
-                    }
-                }
-            }
-            let mfp = if r.point.is_some() {
-                self.minv_vec(&fp)
-            } else {
-                vec![0.0; self.body.m]
-            };
-            let ul: Vec<f64> = (0..self.body.m)
-                .map(|k| lam * self.body.minv_fhat[k] + beta * me[k] + mfp[k])
-                .collect();
-            for (i, ri) in rows.iter().enumerate() {
-                let ua = self.node_u(&ul, ri.a);
-                b[(i, col)] = r.targets[i] - ri.g.dot(&ua);
-            }
-            for q in 0..nr {
-                let mut acc = 0.0;
-                for k in 0..self.body.m {
-                    acc +=
-                        modes[(k, q)] * (lam * self.body.fhat[k] + beta * st.extra_load[k] + fp[k]);
-                }
-                b[(nc + q, col)] = -acc;
-            }
-            uload.push(ul);
-        }
-        let x = if n == 0 {
-            Mat::<f64>::zeros(0, nrhs)
-        } else {
-            let lu = a_mat.full_piv_lu();
-            let u = lu.U();
-            let mut dmax: f64 = 0.0;
-            let mut dmin = f64::INFINITY;
-            for i in 0..n {
-                dmax = dmax.max(u[(i, i)].abs());
-                dmin = dmin.min(u[(i, i)].abs());
-            }
-            if dmin > 1e-11 * dmax && dmax > 0.0 {
-                lu.solve(&b)
-            } else {
-                // Rank deficient: minimum-norm least squares, accepted only if consistent.
-                let svd = a_mat.thin_svd().map_err(|_| SolveFail::Inconsistent)?;
-                let pinv = svd.pseudoinverse();
-                let x = &pinv * &b;
-                let r = &a_mat * &x - &b;
-                let rn = r.norm_max();
-                let bn = b.norm_max().max(1e-300);
-                if !(rn <= 1e-8 * bn) {
-                    return Err(SolveFail::Inconsistent);
-                }
-                x
-            }
-        };
-        let mut out = Vec::with_capacity(nrhs);
-        for (col, ul) in uload.into_iter().enumerate() {
-            let mut w = vec![0.0; self.body.m];
-            let mut forces = vec![SVector::<f64, D>::zeros(); st.contacts.len()];
-            for (j, rj) in rows.iter().enumerate() {
-                let xj = x[(j, col)];
-                if !xj.is_finite() {
-                    return Err(SolveFail::Inconsistent);
-                }
-                let mut f = rj.h * xj;
-                for d in 0..D {
-                    match dof[rj.a][d] {
-                        Some(p) => w[p] += f[d],
-                        None => f[d] = 0.0,
-                    }
-                }
-                forces[rj.a] += f;
-            }
-            let mw = self.minv_vec(&w);
-            let mut u: Vec<f64> = (0..self.body.m).map(|k| ul[k] + mw[k]).collect();
-            for q in 0..nr {
-                let al = x[(nc + q, col)];
-                for (k, uk) in u.iter_mut().enumerate() {
-                    *uk += modes[(k, q)] * al;
-                }
-            }
-            out.push(Sol { u, forces });
-        }
-        Ok(out)
+        let a_mat = self.saddle_matrix(rows);
+        let (b, ul) = self.saddle_rhs(st, rows, rhs);
+        let x = Self::dense_solve(&a_mat, &b, false)?;
+        self.saddle_solution(st, rows, &x, &ul)
     }
 
     fn rates(
@@ -855,8 +898,13 @@ impl<const D: usize> Engine<D> {
                 }
             }
         }
-        let (sol, _) =
+        let (sol, last_step) =
             self.solve_dirs(st, None, &mut geom, &dir_nodes, &omega_nodes, stage, solves)?;
+        if last_step > 1e-6 {
+            // No rate solution with these modes (e.g. every contact slipping under a load
+            // outside the cones): the mode search treats it like an inconsistent system.
+            return Err(SolveFail::Inconsistent);
+        }
         Ok((
             sol,
             dir_nodes
@@ -866,11 +914,15 @@ impl<const D: usize> Engine<D> {
         ))
     }
 
-    /// Solves the mode system with the slip directions of `dir_nodes` as unknowns (Newton on
-    /// the angle in the tangent plane: the slip of each such node is along its direction,
-    /// the thesis's eqs. 2.18–2.20). `base = None`: rate problem at `st`; `Some(s0)`: the
-    /// increment from `s0` to the target state `st` (slip measured relative to the obstacle).
-    /// Returns the solution and the final directions (in `geom`).
+    /// Solves the mode system with the slip directions of `dir_nodes` as unknowns: the
+    /// thesis's eqs. 2.17–2.20 (force on the cone opposite to the slip, one slide angle per
+    /// slipping node in its tangent plane). Newton runs on all unknowns at once — the row
+    /// multipliers and mode amplitudes `x` of the saddle system and the angles `θ` — so that
+    /// mode sets whose saddle matrix is singular for fixed directions (every contact slipping,
+    /// the rigid slide fixed only by the direction equations) are solved too. `base = None`:
+    /// rate problem at `st`; `Some(s0)`: the increment from `s0` to the target state `st`
+    /// (slip measured relative to the obstacle). Returns the solution and the size of the last
+    /// angle step (0 when converged); the final directions are left in `geom`.
     fn solve_dirs(
         &self,
         st: &State<D>,
@@ -905,111 +957,227 @@ impl<const D: usize> Engine<D> {
                 targets: rows.iter().map(|r| r.rate).collect(),
                 lam: stage.load_rate,
                 beta: stage.extra_rate,
-                point: None,
             },
             Some(_) => Rhs {
                 targets: rows.iter().map(|r| r.target).collect(),
                 lam: st.lambda,
                 beta: st.extra_factor,
-                point: None,
             },
         };
+        let rows0 = mk_rows(geom);
         if dir_nodes.is_empty() {
-            let rows = mk_rows(geom);
-            let sol = self
-                .solve(st, &rows, &[main_rhs(&rows)], solves)?
-                .pop()
-                .expect("one");
+            let sol = self.solve(st, &rows0, &main_rhs(&rows0), solves)?;
             return Ok((sol, 0.0));
         }
-        // The slip equations F_a = w_a·τ⊥_a (slip increment or rate perpendicular to the
-        // direction) and their Jacobian in the angles (rotation of τ_a about n_a) at `geom`.
-        type Eval<const D: usize> = (Sol<D>, nalgebra::DVector<f64>, nalgebra::DMatrix<f64>, f64);
-        let eval = |geom: &[Option<SlipGeom<D>>],
-                    solves: &mut usize|
-         -> Result<Eval<D>, SolveFail> {
-            let rows = mk_rows(geom);
-            // First solve the main right-hand side to know ρ, then the sensitivities.
-            let sol = self
-                .solve(st, &rows, &[main_rhs(&rows)], solves)?
-                .pop()
-                .expect("one");
-            let mut rhs = Vec::new();
-            for &b in dir_nodes {
-                let g = geom[b].as_ref().expect("slip");
-                let k = st.contacts[b].mode.obstacle().expect("active");
-                let mu = self.obstacles[k].friction;
-                let rho = sol.forces[b].dot(&g.n);
-                let tperp = perp(&g.n, &g.tau);
-                rhs.push(Rhs {
-                    targets: vec![0.0; rows.len()],
-                    lam: 0.0,
-                    beta: 0.0,
-                    point: Some((b, tperp * (-mu * rho))),
-                });
-            }
-            let sens = self.solve(st, &rows, &rhs, solves)?;
-            let nd = dir_nodes.len();
-            let wvec = |a: usize, u: &[f64], with_base: bool| -> SVector<f64, D> {
+        let nc = rows0.len();
+        let n = nc + self.body.n_modes();
+        let nd = dir_nodes.len();
+        // The slip row of each direction node (one row per slipping node, in node order).
+        let row_of: Vec<usize> = dir_nodes
+            .iter()
+            .map(|&a| rows0.iter().position(|r| r.a == a).expect("slip row"))
+            .collect();
+        // What the slip is measured from: u₀ + obstacle motion (step) or the obstacle velocity
+        // (rates); and the motion scale below which a slip is round-off (1e-9 of it).
+        let mut motion: f64 = 0.0;
+        let base_of: Vec<SVector<f64, D>> = dir_nodes
+            .iter()
+            .map(|&a| {
                 let k = st.contacts[a].mode.obstacle().expect("active");
-                let du = match (base, with_base) {
-                    (Some(s0), true) => {
-                        self.node_u(u, a) - self.node_u(&s0.u, a) - (st.offsets[k] - s0.offsets[k])
-                    }
-                    (None, true) => self.node_u(u, a) - self.vel(stage, k),
-                    (_, false) => self.node_u(u, a),
-                };
-                tangential(&du, &geom[a].as_ref().expect("slip").n)
-            };
-            let mut f = nalgebra::DVector::<f64>::zeros(nd);
-            let mut jac = nalgebra::DMatrix::<f64>::zeros(nd, nd);
-            let mut wscale: f64 = 0.0;
-            for (i, &a) in dir_nodes.iter().enumerate() {
-                let g = geom[a].as_ref().expect("slip");
-                let w = wvec(a, &sol.u, true);
-                wscale = wscale.max(w.norm());
-                let tp = perp(&g.n, &g.tau);
-                f[i] = w.dot(&tp);
-                for (j, sj) in sens.iter().enumerate() {
-                    let dw = wvec(a, &sj.u, false);
-                    jac[(i, j)] = dw.dot(&tp);
+                match base {
+                    Some(s0) => self.node_u(&s0.u, a) + (st.offsets[k] - s0.offsets[k]),
+                    None => self.vel(stage, k),
                 }
-                jac[(i, i)] -= w.dot(&g.tau);
+            })
+            .collect();
+        match base {
+            Some(s0) => {
+                for (k, v) in st.u.iter().enumerate() {
+                    motion = motion.max((v - s0.u[k]).abs());
+                }
+                for k in 0..self.obstacles.len() {
+                    motion = motion.max((st.offsets[k] - s0.offsets[k]).amax());
+                }
             }
-            Ok((sol, f, jac, wscale))
+            None => {
+                for v in &stage.velocity {
+                    motion = motion.max(v.amax());
+                }
+            }
+        }
+        let minv = &self.body.minv;
+        let dof = &self.body.dof;
+        // M_{ab} h (D-vector at node a of M times a force h at node b).
+        let mblock = |a: usize, b: usize, h: &SVector<f64, D>| -> SVector<f64, D> {
+            let mut out = SVector::<f64, D>::zeros();
+            for d in 0..D {
+                let Some(p) = dof[a][d] else { continue };
+                for e in 0..D {
+                    if let Some(q) = dof[b][e] {
+                        out[d] += minv[(p, q)] * h[e];
+                    }
+                }
+            }
+            out
+        };
+        // Residual R(x, θ) = (A x − b, F) with F_i = τ⊥_i · (u_i − base_i) and its Jacobian.
+        // `theta`: the angles accumulated from the start (a node whose slip is round-off keeps
+        // its direction: equation θ_i = 0).
+        // Returns (R, J, slip scale, round-off floor of the slip equations and of A x − b).
+        type Eval = (Vec<f64>, Mat<f64>, f64, [f64; 2]);
+        let eval = |geom: &[Option<SlipGeom<D>>], x: &[f64], theta: &[f64]| -> Eval {
+            let rows = mk_rows(geom);
+            let a_mat = self.saddle_matrix(&rows);
+            let (b, ul) = self.saddle_rhs(st, &rows, &main_rhs(&rows));
+            let mut r = vec![0.0; n + nd];
+            let mut jac = Mat::<f64>::zeros(n + nd, n + nd);
+            for j in 0..n {
+                for i in 0..n {
+                    jac[(i, j)] = a_mat[(i, j)];
+                }
+            }
+            let mut ax_scale: f64 = b.iter().fold(0.0, |m, v| m.max(v.abs()));
+            for i in 0..n {
+                let mut acc = -b[i];
+                for j in 0..n {
+                    let t = a_mat[(i, j)] * x[j];
+                    ax_scale = ax_scale.max(t.abs());
+                    acc += t;
+                }
+                r[i] = acc;
+            }
+            let mut u_scale: f64 = 0.0;
+            let hprime: Vec<SVector<f64, D>> = dir_nodes
+                .iter()
+                .map(|&a| {
+                    let g = geom[a].as_ref().expect("slip");
+                    let k = st.contacts[a].mode.obstacle().expect("active");
+                    perp(&g.n, &g.tau) * (-self.obstacles[k].friction)
+                })
+                .collect();
+            let mut col = vec![0.0; n];
+            for (j, &aj) in dir_nodes.iter().enumerate() {
+                self.saddle_column(&rows, aj, &hprime[j], &mut col);
+                let xj = x[row_of[j]];
+                for i in 0..n {
+                    jac[(i, n + j)] = xj * col[i];
+                }
+            }
+            let modes = &self.body.modes;
+            let mut wscale: f64 = 0.0;
+            let mut ws = Vec::with_capacity(nd);
+            for (i, &ai) in dir_nodes.iter().enumerate() {
+                let g = geom[ai].as_ref().expect("slip");
+                let tp = perp(&g.n, &g.tau);
+                // Row of τ⊥ᵀ (u_i as a function of x): τ⊥ᵀ M_{i,a_j} h_j and τ⊥ᵀ N_i.
+                let mut u_i = self.node_u(&ul, ai);
+                for (j, rj) in rows.iter().enumerate() {
+                    let v = mblock(ai, rj.a, &rj.h);
+                    jac[(n + i, j)] = tp.dot(&v);
+                    u_i += v * x[j];
+                }
+                for q in 0..self.body.n_modes() {
+                    let mut nq = SVector::<f64, D>::zeros();
+                    for d in 0..D {
+                        if let Some(p) = dof[ai][d] {
+                            nq[d] = modes[(p, q)];
+                        }
+                    }
+                    jac[(n + i, nc + q)] = tp.dot(&nq);
+                    u_i += nq * x[nc + q];
+                }
+                let w = tangential(&(u_i - base_of[i]), &g.n);
+                wscale = wscale.max(w.norm());
+                u_scale = u_scale.max(u_i.amax()).max(base_of[i].amax());
+                ws.push(w);
+                for (j, &aj) in dir_nodes.iter().enumerate() {
+                    jac[(n + i, n + j)] = x[row_of[j]] * tp.dot(&mblock(ai, aj, &hprime[j]));
+                }
+                jac[(n + i, n + i)] -= w.dot(&g.tau);
+                r[n + i] = w.dot(&tp);
+            }
+            let floor = 1e-9 * motion.max(wscale);
+            for i in 0..nd {
+                if ws[i].norm() <= floor {
+                    for j in 0..n + nd {
+                        jac[(n + i, j)] = 0.0;
+                    }
+                    jac[(n + i, n + i)] = 1.0;
+                    r[n + i] = theta[i];
+                }
+            }
+            (r, jac, wscale, [1e-12 * u_scale, 1e-12 * ax_scale])
         };
         let rotate = |geom: &mut [Option<SlipGeom<D>>], i: usize, d: f64| {
             let g = geom[dir_nodes[i]].as_mut().expect("slip");
             let tp = perp(&g.n, &g.tau);
             g.tau = (g.tau * d.cos() + tp * d.sin()).normalize();
         };
+        // Start: the saddle solution for the starting directions (least squares when they
+        // leave it singular).
+        *solves += 1;
+        let mut x = {
+            let a_mat = self.saddle_matrix(&rows0);
+            let (b, _) = self.saddle_rhs(st, &rows0, &main_rhs(&rows0));
+            Self::dense_solve(&a_mat, &b, true)?
+        };
         let start: Vec<Option<SlipGeom<D>>> = geom.to_vec();
+        let x_start = x.clone();
+        let mut theta = vec![0.0; nd];
         let mut last_step = f64::INFINITY;
-        for it in 0..self.settings.max_direction_iterations {
-            let (_, f, jac, wscale) = eval(geom, solves)?;
-            let Some(step) = jac.lu().solve(&(-&f)) else {
+        for _it in 0..self.settings.max_direction_iterations {
+            let (r, jac, _, _) = eval(geom, &x, &theta);
+            *solves += 1;
+            let neg: Vec<f64> = r.iter().map(|v| -v).collect();
+            // A singular Jacobian (e.g. a direction left undetermined by a vanishing force
+            // and slip) gets the minimum-norm step; the residual check below decides.
+            let Ok(step) = Self::dense_solve(&jac, &neg, true) else {
                 last_step = f64::INFINITY;
                 break;
             };
+            let mut xmax: f64 = 0.0;
+            let mut dxmax: f64 = 0.0;
+            for j in 0..n {
+                x[j] += step[j];
+                xmax = xmax.max(x[j].abs());
+                dxmax = dxmax.max(step[j].abs());
+            }
             let mut smax: f64 = 0.0;
-            for i in 0..dir_nodes.len() {
-                let d = step[i].clamp(-0.5, 0.5);
+            for i in 0..nd {
+                let d = step[n + i].clamp(-0.5, 0.5);
                 smax = smax.max(d.abs());
+                theta[i] += d;
                 rotate(geom, i, d);
             }
             last_step = smax;
-            if smax <= 1e-10 || (f.amax() <= 1e-14 * wscale.max(1e-300) && it > 0) {
+            if smax <= 1e-10 && dxmax <= 1e-9 * xmax.max(1e-300) {
                 last_step = 0.0;
                 break;
             }
         }
+        // Converged steps must also leave a vanishing residual (a least-squares step can
+        // stagnate on an inconsistent system, e.g. every contact slipping under a load
+        // outside the friction cones).
+        let residual_ok = |geom: &[Option<SlipGeom<D>>], x: &[f64], theta: &[f64]| {
+            let (r, _, wscale, floor) = eval(geom, x, theta);
+            let amax = |v: &[f64]| v.iter().fold(0.0f64, |m, y| m.max(y.abs()));
+            amax(&r[..n]) <= floor[1].max(1e-300)
+                && amax(&r[n..]) <= (1e-9 * wscale.max(motion)).max(floor[0]).max(1e-300)
+        };
+        if last_step == 0.0 && !residual_ok(geom, &x, &theta) {
+            last_step = f64::INFINITY;
+        }
         if last_step > 1e-10 && self.settings.homotopy_fallback {
-            // Newton failed: continue from the warm start θ = 0 (the directions the solve
-            // began with) by the Newton homotopy H(θ, t) = F(θ) − (1 − t) F(0), whose t = 0
-            // solution is known and whose t = 1 solutions are those of F.
-            match self.direction_homotopy(&start, dir_nodes.len(), &eval, &rotate, solves) {
-                Some(g) => {
+            // Newton failed: continue from the start z₀ = (x₀, θ = 0) by the Newton homotopy
+            // H(z, t) = R(z) − (1 − t) R(z₀), whose t = 0 solution is known and whose t = 1
+            // solutions are those of R.
+            match self
+                .direction_homotopy(&start, &x_start, n, nd, &eval, &rotate, solves)
+                .filter(|(g, xh, th)| residual_ok(g, xh, th))
+            {
+                Some((g, xh, _)) => {
                     geom.clone_from_slice(&g);
+                    x = xh;
                     last_step = 0.0;
                     self.homotopy_count.0.fetch_add(1, Ordering::Relaxed);
                 }
@@ -1018,36 +1186,34 @@ impl<const D: usize> Engine<D> {
                 }
             }
         }
-        // Final solve with the final directions.
         let rows = mk_rows(geom);
-        let sol = self
-            .solve(st, &rows, &[main_rhs(&rows)], solves)?
-            .pop()
-            .expect("one");
+        let (_, ul) = self.saddle_rhs(st, &rows, &main_rhs(&rows));
+        let sol = self.saddle_solution(st, &rows, &x, &ul)?;
         Ok((sol, last_step))
     }
 
-    /// Homotopy fallback of the slip-angle Newton: tracks `F(θ) − (1 − t) F(0) = 0` from
-    /// `θ = 0` at `t = 0` to `t = 1` with the generic tracker of `softgrasp_homotopy` (real
-    /// segment, no end game), then accepts the endpoint only if one more Newton step on `F` is
-    /// below the Newton tolerance (1e-10 rad after that step). Returns the final geometry.
+    /// Homotopy fallback of the slip Newton: tracks `R(z) − (1 − t) R(z₀) = 0`, `z = (x, θ)`,
+    /// from `z₀` at `t = 0` to `t = 1` with the generic tracker of `softgrasp_homotopy` (real
+    /// segment, no end game), then accepts the endpoint only if one more Newton step on `R`
+    /// moves the angles by at most 1e-8 rad. Returns the final geometry, saddle unknowns and
+    /// angles (the caller also checks the residual).
     #[allow(clippy::type_complexity)]
     fn direction_homotopy(
         &self,
         start: &[Option<SlipGeom<D>>],
+        x0: &[f64],
+        n: usize,
         nd: usize,
-        eval: &(dyn Fn(
-            &[Option<SlipGeom<D>>],
-            &mut usize,
-        )
-            -> Result<(Sol<D>, nalgebra::DVector<f64>, nalgebra::DMatrix<f64>, f64), SolveFail>
+        eval: &(dyn Fn(&[Option<SlipGeom<D>>], &[f64], &[f64]) -> (Vec<f64>, Mat<f64>, f64, [f64; 2])
               + Sync),
         rotate: &(dyn Fn(&mut [Option<SlipGeom<D>>], usize, f64) + Sync),
         solves: &mut usize,
-    ) -> Option<Vec<Option<SlipGeom<D>>>> {
+    ) -> Option<(Vec<Option<SlipGeom<D>>>, Vec<f64>, Vec<f64>)> {
         use softgrasp_homotopy::track::{track_path, FnHomotopy, TrackStatus, TrackerSettings};
         type C = num_complex::Complex64;
-        let f0 = eval(start, solves).ok()?.1;
+        let nz = n + nd;
+        let theta0 = vec![0.0; nd];
+        let r0 = eval(start, x0, &theta0).0;
         let count = AtomicUsize::new(0);
         let at = |theta: &[f64]| {
             let mut g = start.to_vec();
@@ -1057,24 +1223,21 @@ impl<const D: usize> Engine<D> {
             g
         };
         let hom = FnHomotopy::new(
-            nd,
-            |x: &[C], t: C, h: &mut [C], hx: &mut [C], ht: &mut [C]| {
-                let theta: Vec<f64> = x.iter().map(|z| z.re).collect();
-                let mut n_solves = 0usize;
-                let res = eval(&at(&theta), &mut n_solves);
-                count.fetch_add(n_solves, Ordering::Relaxed);
-                match res {
-                    Ok((_, f, jac, _)) => {
-                        for i in 0..nd {
-                            h[i] = C::new(f[i] - (1.0 - t.re) * f0[i], 0.0);
-                            ht[i] = C::new(f0[i], 0.0);
-                            for j in 0..nd {
-                                hx[i * nd + j] = C::new(jac[(i, j)], 0.0);
-                            }
-                        }
-                    }
-                    Err(_) => {
-                        h.iter_mut().for_each(|v| *v = C::new(f64::NAN, 0.0));
+            nz,
+            |z: &[C], t: C, h: &mut [C], hx: &mut [C], ht: &mut [C]| {
+                let zr: Vec<f64> = z.iter().map(|v| v.re).collect();
+                if zr.iter().any(|v| !v.is_finite()) {
+                    h.iter_mut().for_each(|v| *v = C::new(f64::NAN, 0.0));
+                    return;
+                }
+                let theta = &zr[n..];
+                let (r, jac, _, _) = eval(&at(theta), &zr[..n], theta);
+                count.fetch_add(1, Ordering::Relaxed);
+                for i in 0..nz {
+                    h[i] = C::new(r[i] - (1.0 - t.re) * r0[i], 0.0);
+                    ht[i] = C::new(r0[i], 0.0);
+                    for j in 0..nz {
+                        hx[i * nz + j] = C::new(jac[(i, j)], 0.0);
                     }
                 }
             },
@@ -1085,23 +1248,33 @@ impl<const D: usize> Engine<D> {
             max_steps: 2000,
             ..TrackerSettings::default()
         };
-        let r = track_path(&hom, &vec![C::new(0.0, 0.0); nd], &ts);
+        let mut z0: Vec<C> = x0.iter().map(|&v| C::new(v, 0.0)).collect();
+        z0.extend(std::iter::repeat(C::new(0.0, 0.0)).take(nd));
+        let res = track_path(&hom, &z0, &ts);
         *solves += count.load(Ordering::Relaxed);
-        if r.status != TrackStatus::Success || r.x.iter().any(|z| !z.re.is_finite()) {
+        if res.status != TrackStatus::Success || res.x.iter().any(|v| !v.re.is_finite()) {
             return None;
         }
-        let theta: Vec<f64> = r.x.iter().map(|z| z.re).collect();
+        let zr: Vec<f64> = res.x.iter().map(|v| v.re).collect();
+        let mut theta = zr[n..].to_vec();
+        let mut x = zr[..n].to_vec();
         let mut g = at(&theta);
-        // Acceptance: the endpoint solves F to the Newton tolerance (checked by one more step).
-        let (_, f, jac, _) = eval(&g, solves).ok()?;
-        let step = jac.lu().solve(&(-&f))?;
-        if !(step.amax() <= 1e-8) {
+        // Acceptance: the endpoint solves R to the Newton tolerance (checked by one more step).
+        let (r, jac, _, _) = eval(&g, &x, &theta);
+        *solves += 1;
+        let neg: Vec<f64> = r.iter().map(|v| -v).collect();
+        let step = Self::dense_solve(&jac, &neg, false).ok()?;
+        if !(step[n..].iter().fold(0.0f64, |m, v| m.max(v.abs())) <= 1e-8) {
             return None;
+        }
+        for j in 0..n {
+            x[j] += step[j];
         }
         for i in 0..nd {
-            rotate(&mut g, i, step[i]);
+            theta[i] += step[n + i];
+            rotate(&mut g, i, step[n + i]);
         }
-        Some(g)
+        Some((g, x, theta))
     }
 
     fn vel(&self, stage: &Stage<D>, k: usize) -> SVector<f64, D> {
@@ -1428,6 +1601,41 @@ impl<const D: usize> Engine<D> {
         }
     }
 
+    /// Step over which no slip direction is predicted to turn by more than 0.8 ×
+    /// `max_slip_turn`: a slipping node's force turns at `ω = −Ṙ·τ⊥ / (μ ρ)` (from the rate
+    /// solution); nodes slipping slower than `turn_check_fraction` × the fastest are exempt,
+    /// as in the corrector's check.
+    fn turn_step(&self, st: &State<D>, r: &Sol<D>, stage: &Stage<D>) -> f64 {
+        if D != 3 {
+            return f64::INFINITY;
+        }
+        let tol_f = self.settings.force_tol * self.force_scale(st);
+        let mut cand = Vec::new();
+        let mut wmax: f64 = 0.0;
+        for (a, c) in st.contacts.iter().enumerate() {
+            let Mode::Slip { obstacle: k } = c.mode else {
+                continue;
+            };
+            let mu = self.obstacles[k].friction;
+            let n = self.active_normal(st, a, k);
+            let rho = c.force.dot(&n);
+            let w = tangential(&(self.node_u(&r.u, a) - self.vel(stage, k)), &n).norm();
+            wmax = wmax.max(w);
+            if mu > 0.0 && rho > tol_f {
+                let tp = perp(&n, &c.slip_dir);
+                let omega = (r.forces[a].dot(&tp) / (mu * rho)).abs();
+                cand.push((w, omega));
+            }
+        }
+        let mut h = f64::INFINITY;
+        for (w, omega) in cand {
+            if w > self.settings.turn_check_fraction * wmax && omega > 0.0 {
+                h = h.min(0.8 * self.settings.max_slip_turn / omega);
+            }
+        }
+        h
+    }
+
     /// Smallest positive root of the event functions along the affine predictor.
     fn predict_event(&self, st: &State<D>, r: &Sol<D>, stage: &Stage<D>) -> f64 {
         let fs = self.force_scale(st);
@@ -1585,8 +1793,18 @@ impl<const D: usize> Engine<D> {
             wmax = wmax.max(w.norm());
             checks.push((w, a));
         }
+        // Motion scale of the step: slips below 1e-9 of it are round-off (e.g. a slipping
+        // node at rest while a finger approaches through free space).
+        let mut motion: f64 = 0.0;
+        for (k, v) in s1.u.iter().enumerate() {
+            motion = motion.max((v - st.u[k]).abs());
+        }
+        for k in 0..self.obstacles.len() {
+            motion = motion.max((s1.offsets[k] - st.offsets[k]).amax());
+        }
+        let w_floor = (self.settings.turn_check_fraction * wmax).max(1e-9 * motion);
         for (w, a) in checks {
-            if w.norm() <= self.settings.turn_check_fraction * wmax {
+            if w.norm() <= w_floor {
                 continue;
             }
             let t1 = s1.contacts[a].slip_dir;
@@ -1787,7 +2005,10 @@ impl<const D: usize> Engine<D> {
                 break Status::Completed;
             }
             let h_ev = self.predict_event(st, &rates, stage);
-            let h_full = h_ev.min(t_end - st.param).min(self.settings.max_step);
+            let h_full = h_ev
+                .min(t_end - st.param)
+                .min(self.settings.max_step)
+                .min(self.turn_step(st, &rates, stage));
             let accepted = self.locate(st, &rates, stage, h_full, &mut solves);
             if std::env::var_os("SOFTGRASP_CONTACT_DEBUG").is_some() {
                 eprintln!(
