@@ -53,7 +53,8 @@ fn block_on_incline(
     }
     if res.status.completed() {
         let fr = eng.full_residual(&st);
-        assert!(fr < 1e-9, "full residual {fr:e}");
+        let umax = st.u.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        assert!(fr < 1e-9, "θ = {theta}: full residual {fr:e}, max |u| {umax:e}");
     }
     assert!(
         res.events.iter().all(|e| e.param == 0.0),
@@ -146,9 +147,39 @@ fn body_on_tilted_plane_sticks_below_atan_mu_and_slides_beyond() {
         (found - theta_c).abs() < 1e-3,
         "threshold {found} vs atan μ = {theta_c}"
     );
-    // FEM block on four feet: sticks well below atan μ (partial slip of feet allowed), slides
-    // well above. (Its exact threshold lies below atan μ: sticking feet also carry the lateral
-    // self-equilibrated forces, which use up part of their friction cones.)
+    // FEM block on four feet: the same threshold (a body cannot slide rigidly while
+    // tan θ < μ: the friction it would dissipate exceeds the work of gravity), found by
+    // bisection to within 1e-3 rad; partial slip of the feet is allowed below it. (The
+    // bracket is asymmetric so that no probe lands on tan θ = μ itself, where the feet would
+    // slide without end: the rigid slide needed to align their slip directions grows without
+    // bound as tan θ → μ.)
+    let (mut lo, mut hi) = (theta_c - 0.0437, theta_c + 0.0291);
+    while hi - lo > 5e-4 {
+        let mid = 0.5 * (lo + hi);
+        let (status, _, _, inv) = block_on_incline(mid, mu);
+        if status.completed() {
+            assert_invariants(&inv, "incline bisection");
+            lo = mid;
+        } else {
+            assert!(
+                matches!(
+                    status,
+                    Status::Unsupported {
+                        would: softgrasp_contact::Would::Slide,
+                        ..
+                    }
+                ),
+                "θ = {mid}: {status:?}"
+            );
+            hi = mid;
+        }
+    }
+    let found = 0.5 * (lo + hi);
+    println!("FEM block threshold {found:.6} rad vs atan μ = {theta_c:.6} rad");
+    assert!(
+        (found - theta_c).abs() < 1e-3,
+        "FEM block threshold {found} vs atan μ = {theta_c}"
+    );
     let (s_stick, f, w, inv) = block_on_incline(theta_c - 0.05, mu);
     assert_eq!(s_stick, Status::Completed);
     assert_invariants(&inv, "incline stick");
