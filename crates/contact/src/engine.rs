@@ -407,6 +407,8 @@ pub struct Engine<const D: usize> {
     pub length_scale: f64,
     /// Counters of the homotopy fallback: (successes, failures), cumulative.
     homotopy_count: (AtomicUsize, AtomicUsize),
+    /// Largest diagonal entry of the condensed stiffness (N/m).
+    stiffness_scale: f64,
 }
 
 fn tangential<const D: usize>(v: &SVector<f64, D>, n: &SVector<f64, D>) -> SVector<f64, D> {
@@ -460,7 +462,9 @@ impl<const D: usize> Engine<D> {
             hi = hi.sup(p);
         }
         let length_scale = (hi - lo).norm().max(1e-9);
+        let stiffness_scale = (0..body.m).fold(0.0f64, |m, i| m.max(body.s[(i, i)].abs()));
         Ok(Engine {
+            stiffness_scale,
             body,
             obstacles: obs,
             settings,
@@ -1375,7 +1379,10 @@ impl<const D: usize> Engine<D> {
             for v in &self.body.fhat {
                 rs = rs.max((stage.load_rate * v).abs());
             }
-            let tol_r = 1e-9 * rs.max(1e-300);
+            // Force rates are also measured against the elastic one, stiffness × speed: a
+            // contact pushing a body that is free to move (zero force rate) must not read
+            // round-off as a pull.
+            let tol_r = 1e-9 * rs.max(self.stiffness_scale * vs).max(1e-300);
             // Collect violations: (severity, node, new mode action).
             #[derive(Clone, Copy)]
             enum Act {
@@ -2051,7 +2058,13 @@ impl<const D: usize> Engine<D> {
                     let Some(p) = probe else {
                         break Status::CorrectorFailed { param: st.param };
                     };
-                    let (_, a, kind, _) = self.worst_violation(&p);
+                    let (wv, a, kind, wval) = self.worst_violation(&p);
+                    if std::env::var_os("SOFTGRASP_CONTACT_DEBUG").is_some() && a != usize::MAX {
+                        eprintln!(
+                            "   stuck: worst violation {wv:e} (value {wval:e}) kind {kind} at node {} mode {:?}, probe h = {h_try:e}",
+                            self.body.nodes[a], st.contacts[a].mode
+                        );
+                    }
                     if a == usize::MAX {
                         break Status::CorrectorFailed { param: st.param };
                     }
@@ -2116,6 +2129,11 @@ impl<const D: usize> Engine<D> {
         let mut best: Option<State<D>> = None;
         let mut target: Option<(usize, u8)> = None;
         let (mut phi_lo, mut phi_hi) = (0.0, 0.0);
+        // The root sought is φ + shift = 0: shift = 0 normally; ½ tol when the event function
+        // starts at its boundary (grazing: e.g. a sticking node on the cone whose margin turns
+        // negative only at second order), so that the step ends inside the tolerance band
+        // instead of not starting; the mode check then switches the node.
+        let mut shift = 0.0;
         let mut h = h_full;
         let mut bracketed = false;
         let mut side = 0i32;
@@ -2136,7 +2154,7 @@ impl<const D: usize> Engine<D> {
                 let Some((ta, tk)) = target else {
                     return Some(s1);
                 };
-                let tv = self.event_value(&s1, ta, tk);
+                let tv = self.event_value(&s1, ta, tk) + shift;
                 let tol = if tk == 0 {
                     self.settings.gap_tol
                 } else {
@@ -2153,25 +2171,27 @@ impl<const D: usize> Engine<D> {
                 }
                 side = -1;
             } else {
+                let tol = if kind == 0 {
+                    self.settings.gap_tol
+                } else {
+                    self.settings.force_tol * self.force_scale(st)
+                };
                 if target != Some((a, kind)) {
                     target = Some((a, kind));
                     phi_lo = match &best {
                         Some(b) => self.event_value(b, a, kind),
                         None => self.event_value(st, a, kind),
                     };
+                    shift = if best.is_none() && phi_lo <= tol {
+                        0.5 * tol
+                    } else {
+                        0.0
+                    };
+                    phi_lo += shift;
                     side = 0;
                 }
-                let tol = if kind == 0 {
-                    self.settings.gap_tol
-                } else {
-                    self.settings.force_tol * self.force_scale(st)
-                };
-                if best.is_none() && phi_lo <= tol {
-                    // Grazing at the start of the step: the caller switches the node.
-                    return None;
-                }
                 hi = h;
-                phi_hi = val;
+                phi_hi = val + shift;
                 bracketed = true;
                 if side == 1 {
                     phi_lo *= 0.5;
