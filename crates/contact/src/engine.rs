@@ -205,7 +205,8 @@ pub struct Settings {
     pub force_tol: f64,
     /// Largest parameter increment of one segment (default: 1e300, no limit).
     pub max_step: f64,
-    /// Largest turn of a slip direction within one step, in rad (default: 0.01).
+    /// Largest turn of a slip direction within one step, in rad (default: 0.05; the path
+    /// converges to first order as it goes to 0 — see docs/contact.md for the measured error).
     pub max_slip_turn: f64,
     /// Slip nodes whose slip in a step is below this fraction of the largest slip are exempt
     /// from the turn limit (nearly sticking nodes whose force turns fast; default: 0.1).
@@ -231,7 +232,7 @@ impl Default for Settings {
             gap_tol: 1e-11,
             force_tol: 1e-10,
             max_step: 1e300,
-            max_slip_turn: 0.01,
+            max_slip_turn: 0.05,
             turn_check_fraction: 0.1,
             max_events: 100_000,
             max_mode_iterations: 400,
@@ -1631,13 +1632,14 @@ impl<const D: usize> Engine<D> {
             if mu > 0.0 && rho > tol_f {
                 let tp = perp(&n, &c.slip_dir);
                 let omega = (r.forces[a].dot(&tp) / (mu * rho)).abs();
-                cand.push((w, omega));
+                cand.push((w, omega, mu * rho));
             }
         }
+        let fmax = cand.iter().fold(0.0f64, |m, c| m.max(c.2));
         let mut h = f64::INFINITY;
-        for (w, omega) in cand {
+        for (w, omega, f) in cand {
             if w > self.settings.turn_check_fraction * wmax && omega > 0.0 {
-                h = h.min(0.8 * self.settings.max_slip_turn / omega);
+                h = h.min(0.8 * self.settings.max_slip_turn / (omega * f / fmax));
             }
         }
         h
@@ -1810,6 +1812,18 @@ impl<const D: usize> Engine<D> {
             motion = motion.max((s1.offsets[k] - st.offsets[k]).amax());
         }
         let w_floor = (self.settings.turn_check_fraction * wmax).max(1e-9 * motion);
+        // The turn limit is on the direction of the friction force, weighted by its size
+        // relative to the largest friction force of a slipping node: a turn of a small force
+        // moves the solution little.
+        let friction_force = |a: usize| {
+            let k = st.contacts[a].mode.obstacle().expect("slip");
+            let n = self.active_normal(st, a, k);
+            self.obstacles[k].friction * st.contacts[a].force.dot(&n).max(0.0)
+        };
+        let fmax = dir_nodes
+            .iter()
+            .fold(0.0f64, |m, &a| m.max(friction_force(a)))
+            .max(1e-300);
         for (w, a) in checks {
             if w.norm() <= w_floor {
                 continue;
@@ -1827,7 +1841,7 @@ impl<const D: usize> Engine<D> {
             let t0 = st.contacts[a].slip_dir;
             let fresh =
                 st.contacts[a].force.norm() <= self.settings.force_tol * self.force_scale(st);
-            if !fresh && angle(&t1, &t0) > self.settings.max_slip_turn {
+            if !fresh && angle(&t1, &t0) * friction_force(a) > self.settings.max_slip_turn * fmax {
                 if std::env::var_os("SOFTGRASP_CONTACT_DEBUG").is_some() {
                     eprintln!(
                         "   slip direction of node {} turns by {:e}",

@@ -54,7 +54,10 @@ fn block_on_incline(
     if res.status.completed() {
         let fr = eng.full_residual(&st);
         let umax = st.u.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        assert!(fr < 1e-9, "θ = {theta}: full residual {fr:e}, max |u| {umax:e}");
+        assert!(
+            fr < 1e-9,
+            "θ = {theta}: full residual {fr:e}, max |u| {umax:e}"
+        );
     }
     assert!(
         res.events.iter().all(|e| e.param == 0.0),

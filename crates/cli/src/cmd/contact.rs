@@ -62,6 +62,10 @@ pub struct IndentArgs {
     /// Growth ratio of the mesh cells away from the contact (dimensionless, ≥ 1).
     #[arg(long, default_value_t = 1.45)]
     pub grading: f64,
+    /// Largest turn of a slip direction within one step, in rad (smaller: more, shorter
+    /// steps on frictional paths; the path converges as it goes to 0).
+    #[arg(long, default_value_t = softgrasp::contact::Settings::default().max_slip_turn)]
+    pub max_slip_turn: f64,
     /// Write the JSON result here.
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -190,8 +194,12 @@ fn indent(a: IndentArgs, ctx: &Ctx) -> anyhow::Result<ExitCode> {
         });
         steps.push(Step::Run(Stage::translate(vec![v(1.0, 0.0, 0.0)], a.pull)));
     }
+    if !(a.max_slip_turn.is_finite() && a.max_slip_turn > 0.0) {
+        bail!("--max-slip-turn {} must be > 0 (rad)", a.max_slip_turn);
+    }
     let settings = softgrasp::contact::Settings {
         record_states: a.out.is_some(),
+        max_slip_turn: a.max_slip_turn,
         ..Default::default()
     };
     let prob = ContactProblem::<3> {
