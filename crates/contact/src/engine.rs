@@ -906,9 +906,23 @@ impl<const D: usize> Engine<D> {
         let (sol, last_step) =
             self.solve_dirs(st, None, &mut geom, &dir_nodes, &omega_nodes, stage, solves)?;
         if last_step > 1e-6 {
-            // No rate solution with these modes (e.g. every contact slipping under a load
-            // outside the cones): the mode search treats it like an inconsistent system.
-            return Err(SolveFail::Inconsistent);
+            if std::env::var_os("SOFTGRASP_CONTACT_DEBUG").is_some() {
+                eprintln!(
+                    "   rate problem: direction Newton failed (last step {last_step:e}; {} fresh, {} turning)",
+                    dir_nodes.len(),
+                    omega_nodes.len()
+                );
+            }
+            // No rate solution with free directions for the fresh nodes. A fresh node about
+            // to separate (its force rate pulling) has none: decide its mode on the rates with
+            // the directions it has (the mode check then releases or re-sticks it; a step with
+            // it slipping solves its direction exactly in the corrector). If even that has no
+            // solution (e.g. every contact slipping under a load outside the cones) the mode
+            // search treats it as an inconsistent system.
+            let mut geom = self.state_geometry(st);
+            let (sol, _) =
+                self.solve_dirs(st, None, &mut geom, &[], &omega_nodes, stage, solves)?;
+            return Ok((sol, vec![]));
         }
         Ok((
             sol,

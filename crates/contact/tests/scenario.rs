@@ -63,11 +63,10 @@ fn pickup_problem(depth: f64) -> ContactProblem<3> {
     }
 }
 
-/// Full pickup of a block (settle, squeeze in steps with lift tests, lift). Ignored by default:
-/// the frictional table and fingertip contacts with turning slip directions currently need
-/// very many short steps (minutes); run with `--ignored`.
+/// Full pickup of a 2 304-tet block at μ = 0.8 (settle, squeeze in steps with lift tests,
+/// lift): the table carries the weight, the liftable weight grows with the squeeze, and after
+/// the lift the fingers alone carry it. The slowest test of the crate (~30 s).
 #[test]
-#[ignore = "takes minutes: frictional slip with turning directions needs many short steps (issue 6)"]
 fn settle_squeeze_lift_test_and_lift() {
     let prob = pickup_problem(0.003);
     let eng = prob.engine().unwrap();
@@ -112,6 +111,10 @@ fn settle_squeeze_lift_test_and_lift() {
         }
     }
     let step = passed_at.expect("the squeeze should become liftable within 3 mm");
+    println!(
+        "liftable after squeeze step {step} ({} mm per finger)",
+        0.5 * (step + 1) as f64
+    );
     // Lift: the table contacts break and the fingers hold the block.
     let (r, ok) = scenario::lift(&eng, &mut st, &[0, 1], v3(0.0, 0.0, 1.0), 0.002);
     assert!(ok, "lift after step {step}: {:?}", r.status);
