@@ -37,6 +37,8 @@ struct Tally {
     energy: f64,
     cone: f64,
     eq: f64,
+    hom_ok: usize,
+    hom_fail: usize,
 }
 
 impl Tally {
@@ -50,6 +52,8 @@ impl Tally {
         self.energy = self.energy.max(r.worst.energy);
         self.cone = self.cone.max(r.worst.cone);
         self.eq = self.eq.max(r.worst.equilibrium);
+        self.hom_ok += r.homotopy_fallbacks;
+        self.hom_fail += r.homotopy_failures;
     }
 }
 
@@ -74,8 +78,8 @@ fn budget() -> f64 {
 
 fn progress(label: &str, t: &Tally, active: usize, status: &str) {
     println!(
-        "  [{label}] stage {} events {} segments {} solves {} active {active} run {:.2} s ({status}); worst energy {:.2e} cone {:.2e} eq {:.2e}",
-        t.stages, t.events, t.segments, t.solves, t.run_s, t.energy, t.cone, t.eq
+        "  [{label}] stage {} events {} segments {} solves {} active {active} run {:.2} s ({status}); worst energy {:.2e} cone {:.2e} eq {:.2e}; homotopy fallbacks {} (failed {})",
+        t.stages, t.events, t.segments, t.solves, t.run_s, t.energy, t.cone, t.eq, t.hom_ok, t.hom_fail
     );
     std::io::stdout().flush().ok();
 }

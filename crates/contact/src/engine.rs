@@ -23,7 +23,6 @@
 //! `Settings::max_slip_turn` within the step. After each event the mode set is checked for
 //! consistency on the rates (all complementarity, cone and slip-direction conditions at
 //! `s⁺`); violators are switched (active-set search with cycle detection and a cap).
-use faer::linalg::solvers::Solve;
 use faer::Mat;
 use nalgebra::SVector;
 use serde::{Deserialize, Serialize};
@@ -689,7 +688,18 @@ impl<const D: usize> Engine<D> {
         let minv = &self.body.minv;
         let modes = &self.body.modes;
         let dof = &self.body.dof;
-        // M h restricted to the dofs of each row's node is all that G needs.
+        // (M h)_p = Σ_e M[p, q_e] h_e: columns q_e of M (contiguous) scaled by h_e; G reads
+        // only the dofs of each row's node.
+        let mut cols: [(&[f64], f64); D] = [(&[], 0.0); D];
+        let mut nq = 0;
+        for e in 0..D {
+            if h[e] != 0.0 {
+                if let Some(q) = dof[a][e] {
+                    cols[nq] = (minv.col_as_slice(q), h[e]);
+                    nq += 1;
+                }
+            }
+        }
         for (i, ri) in rows.iter().enumerate() {
             let mut acc = 0.0;
             for d in 0..D {
@@ -698,13 +708,11 @@ impl<const D: usize> Engine<D> {
                     continue;
                 }
                 let Some(p) = dof[ri.a][d] else { continue };
-                for e in 0..D {
-                    if h[e] == 0.0 {
-                        continue;
-                    }
-                    let Some(q) = dof[a][e] else { continue };
-                    acc += gi * minv[(p, q)] * h[e];
+                let mut mh = 0.0;
+                for &(c, he) in &cols[..nq] {
+                    mh += c[p] * he;
                 }
+                acc += gi * mh;
             }
             out[i] = acc;
         }
@@ -822,21 +830,38 @@ impl<const D: usize> Engine<D> {
     /// Solves `A x = b` (partial-pivoting LU; a rank-deficient `A` gets the minimum-norm
     /// least-squares solution, accepted only when consistent, or always with `lsq`).
     fn dense_solve(a_mat: &Mat<f64>, b: &[f64], lsq: bool) -> Result<Vec<f64>, SolveFail> {
+        Self::dense_solve_info(a_mat, b, lsq).map(|(x, _)| x)
+    }
+
+    /// [`Self::dense_solve`], also saying whether `A` was treated as singular.
+    fn dense_solve_info(
+        a_mat: &Mat<f64>,
+        b: &[f64],
+        lsq: bool,
+    ) -> Result<(Vec<f64>, bool), SolveFail> {
         let n = a_mat.nrows();
         if n == 0 {
-            return Ok(vec![]);
+            return Ok((vec![], false));
         }
         let bm = Mat::<f64>::from_fn(n, 1, |i, _| b[i]);
-        let lu = a_mat.partial_piv_lu();
-        let u = lu.U();
-        let mut dmax: f64 = 0.0;
-        let mut dmin = f64::INFINITY;
-        for i in 0..n {
-            dmax = dmax.max(u[(i, i)].abs());
-            dmin = dmin.min(u[(i, i)].abs());
-        }
-        let x = if dmin > 1e-11 * dmax && dmax > 0.0 {
-            lu.solve(&bm)
+        // Columns equilibrated to unit max norm: the unknowns mix forces, mode amplitudes and
+        // angles, whose columns differ by orders of magnitude (an angle column scales with the
+        // force of its node), so the pivot ratio then measures singularity, not units.
+        let scale: Vec<f64> = (0..n)
+            .map(|j| {
+                let c = (0..n).fold(0.0f64, |m, i| m.max(a_mat[(i, j)].abs()));
+                if c > 0.0 && c.is_finite() {
+                    1.0 / c
+                } else {
+                    1.0
+                }
+            })
+            .collect();
+        let a_eq = Mat::<f64>::from_fn(n, n, |i, j| a_mat[(i, j)] * scale[j]);
+        let (ys, ratio) = lu_solve_seq(&a_eq, b);
+        let singular = !(ratio > 1e-11);
+        let x = if !singular {
+            Mat::<f64>::from_fn(n, 1, |i, _| ys[i] * scale[i])
         } else {
             let svd = a_mat.thin_svd().map_err(|_| SolveFail::Inconsistent)?;
             let x = svd.pseudoinverse() * &bm;
@@ -850,7 +875,7 @@ impl<const D: usize> Engine<D> {
         };
         let out: Vec<f64> = (0..n).map(|i| x[(i, 0)]).collect();
         if out.iter().all(|v| v.is_finite()) {
-            Ok(out)
+            Ok((out, singular))
         } else {
             Err(SolveFail::Inconsistent)
         }
@@ -1143,17 +1168,28 @@ impl<const D: usize> Engine<D> {
         let start: Vec<Option<SlipGeom<D>>> = geom.to_vec();
         let x_start = x.clone();
         let mut theta = vec![0.0; nd];
+        // Converged steps must also leave a vanishing residual (a least-squares step can
+        // stagnate on an inconsistent system, e.g. every contact slipping under a load
+        // outside the friction cones).
+        let residual_ok = |geom: &[Option<SlipGeom<D>>], x: &[f64], theta: &[f64]| {
+            let (r, _, wscale, floor) = eval(geom, x, theta);
+            let amax = |v: &[f64]| v.iter().fold(0.0f64, |m, y| m.max(y.abs()));
+            amax(&r[..n]) <= floor[1].max(1e-300)
+                && amax(&r[n..]) <= (1e-9 * wscale.max(motion)).max(floor[0]).max(1e-300)
+        };
         let mut last_step = f64::INFINITY;
+        let mut last_singular = false;
         for _it in 0..self.settings.max_direction_iterations {
             let (r, jac, _, _) = eval(geom, &x, &theta);
             *solves += 1;
             let neg: Vec<f64> = r.iter().map(|v| -v).collect();
             // A singular Jacobian (e.g. a direction left undetermined by a vanishing force
             // and slip) gets the minimum-norm step; the residual check below decides.
-            let Ok(step) = Self::dense_solve(&jac, &neg, true) else {
+            let Ok((step, singular)) = Self::dense_solve_info(&jac, &neg, true) else {
                 last_step = f64::INFINITY;
                 break;
             };
+            last_singular = singular;
             let mut xmax: f64 = 0.0;
             let mut dxmax: f64 = 0.0;
             for j in 0..n {
@@ -1173,20 +1209,19 @@ impl<const D: usize> Engine<D> {
                 last_step = 0.0;
                 break;
             }
+            // Angles of nodes with tiny slips are determined only to round-off / slip: accept
+            // small steps once the residual is at round-off.
+            if smax <= 1e-6 && residual_ok(geom, &x, &theta) {
+                last_step = 0.0;
+                break;
+            }
         }
-        // Converged steps must also leave a vanishing residual (a least-squares step can
-        // stagnate on an inconsistent system, e.g. every contact slipping under a load
-        // outside the friction cones).
-        let residual_ok = |geom: &[Option<SlipGeom<D>>], x: &[f64], theta: &[f64]| {
-            let (r, _, wscale, floor) = eval(geom, x, theta);
-            let amax = |v: &[f64]| v.iter().fold(0.0f64, |m, y| m.max(y.abs()));
-            amax(&r[..n]) <= floor[1].max(1e-300)
-                && amax(&r[n..]) <= (1e-9 * wscale.max(motion)).max(floor[0]).max(1e-300)
-        };
-        if last_step == 0.0 && !residual_ok(geom, &x, &theta) {
+        // Quadratic convergence with a regular Jacobian leaves the residual at its noise
+        // floor; only least-squares steps need the residual test.
+        if last_step == 0.0 && last_singular && !residual_ok(geom, &x, &theta) {
             last_step = f64::INFINITY;
         }
-        if last_step > 1e-10 && self.settings.homotopy_fallback {
+        if last_step > 1e-6 && self.settings.homotopy_fallback {
             // Newton failed: continue from the start z₀ = (x₀, θ = 0) by the Newton homotopy
             // H(z, t) = R(z) − (1 − t) R(z₀), whose t = 0 solution is known and whose t = 1
             // solutions are those of R.
@@ -1264,7 +1299,9 @@ impl<const D: usize> Engine<D> {
         let ts = TrackerSettings {
             endgame: false,
             corrector_tol: 1e-11,
-            max_steps: 2000,
+            // A fallback that does not converge in a few hundred steps is cheaper replaced by a
+            // shorter step.
+            max_steps: 300,
             ..TrackerSettings::default()
         };
         let mut z0: Vec<C> = x0.iter().map(|&v| C::new(v, 0.0)).collect();
@@ -2349,7 +2386,9 @@ impl<const D: usize> Engine<D> {
             .max(e.load_work.abs())
             .max(e.obstacle_work.iter().fold(0.0f64, |s, x| s.max(x.abs())))
             // Floor: a run doing no work (all sticking on fixed supports) has only round-off.
-            .max(1e-12 * fs * self.length_scale)
+            // (a work of 1e-10 of the force scale over the body's size: below it, e.g. for a
+            // body sticking where it stands, only round-off is left to compare)
+            .max(1e-10 * fs * self.length_scale)
             .max(1e-300);
         Invariants {
             equilibrium: eq / fs,
@@ -2444,6 +2483,58 @@ impl<const D: usize> Engine<D> {
     pub fn full_displacement(&self, st: &State<D>) -> Vec<f64> {
         self.body.recover(&st.u, st.lambda)
     }
+}
+
+/// Solves `A x = b` by LU with partial pivoting, sequentially: the saddle systems have at most
+/// a few hundred rows, where starting threads costs more than the factorization (measured: a
+/// fifth of a frictional run went to thread hand-offs with faer's global parallelism). Returns
+/// `x` and `min |Uᵢᵢ| / max |Uᵢᵢ|` (0 for a singular or non-finite factor).
+fn lu_solve_seq(a: &Mat<f64>, b: &[f64]) -> (Vec<f64>, f64) {
+    use faer::dyn_stack::{MemBuffer, MemStack};
+    use faer::linalg::lu::partial_pivoting::{factor, solve};
+    let n = a.nrows();
+    let par = faer::Par::Seq;
+    let mut lu = a.clone();
+    let mut fwd = vec![0usize; n];
+    let mut bwd = vec![0usize; n];
+    let (_, perm) = factor::lu_in_place(
+        lu.as_mut(),
+        &mut fwd,
+        &mut bwd,
+        par,
+        MemStack::new(&mut MemBuffer::new(
+            factor::lu_in_place_scratch::<usize, f64>(n, n, par, Default::default()),
+        )),
+        Default::default(),
+    );
+    let mut dmax: f64 = 0.0;
+    let mut dmin = f64::INFINITY;
+    for i in 0..n {
+        let d = lu[(i, i)].abs();
+        dmax = dmax.max(d);
+        dmin = dmin.min(d);
+    }
+    let ratio = if dmax > 0.0 && dmax.is_finite() && dmin.is_finite() {
+        dmin / dmax
+    } else {
+        0.0
+    };
+    let mut x = Mat::<f64>::from_fn(n, 1, |i, _| b[i]);
+    if ratio > 0.0 {
+        solve::solve_in_place_with_conj(
+            lu.as_ref(),
+            lu.as_ref(),
+            perm,
+            faer::Conj::No,
+            x.as_mut(),
+            par,
+            MemStack::new(&mut MemBuffer::new(solve::solve_in_place_scratch::<
+                usize,
+                f64,
+            >(n, 1, par))),
+        );
+    }
+    ((0..n).map(|i| x[(i, 0)]).collect(), ratio)
 }
 
 /// The contact sets of the thesis (§2.3.1), as mesh node indices.
