@@ -1051,40 +1051,35 @@ impl<const D: usize> Engine<D> {
         }
         let minv = &self.body.minv;
         let dof = &self.body.dof;
-        // M_{ab} h (D-vector at node a of M times a force h at node b).
-        let mblock = |a: usize, b: usize, h: &SVector<f64, D>| -> SVector<f64, D> {
-            let mut out = SVector::<f64, D>::zeros();
-            for d in 0..D {
-                let Some(p) = dof[a][d] else { continue };
-                for e in 0..D {
-                    if let Some(q) = dof[b][e] {
-                        out[d] += minv[(p, q)] * h[e];
-                    }
-                }
-            }
-            out
-        };
         // Residual R(x, θ) = (A x − b, F) with F_i = τ⊥_i · (u_i − base_i) and its Jacobian.
         // `theta`: the angles accumulated from the start (a node whose slip is round-off keeps
         // its direction: equation θ_i = 0).
         // Returns (R, J, slip scale, round-off floor of the slip equations and of A x − b).
         type Eval = (Vec<f64>, Mat<f64>, f64, [f64; 2]);
+        // The saddle matrix changes with θ only in the slip columns of the direction nodes.
+        let a0 = self.saddle_matrix(&rows0);
         let eval = |geom: &[Option<SlipGeom<D>>], x: &[f64], theta: &[f64]| -> Eval {
             let rows = mk_rows(geom);
-            let a_mat = self.saddle_matrix(&rows);
-            let (b, ul) = self.saddle_rhs(st, &rows, &main_rhs(&rows));
-            let mut r = vec![0.0; n + nd];
+            let mut col = vec![0.0; n];
             let mut jac = Mat::<f64>::zeros(n + nd, n + nd);
             for j in 0..n {
                 for i in 0..n {
-                    jac[(i, j)] = a_mat[(i, j)];
+                    jac[(i, j)] = a0[(i, j)];
                 }
             }
+            for (j, &aj) in dir_nodes.iter().enumerate() {
+                self.saddle_column(&rows, aj, &rows[row_of[j]].h, &mut col);
+                for i in 0..n {
+                    jac[(i, row_of[j])] = col[i];
+                }
+            }
+            let (b, ul) = self.saddle_rhs(st, &rows, &main_rhs(&rows));
+            let mut r = vec![0.0; n + nd];
             let mut ax_scale: f64 = b.iter().fold(0.0, |m, v| m.max(v.abs()));
             for i in 0..n {
                 let mut acc = -b[i];
                 for j in 0..n {
-                    let t = a_mat[(i, j)] * x[j];
+                    let t = jac[(i, j)] * x[j];
                     ax_scale = ax_scale.max(t.abs());
                     acc += t;
                 }
@@ -1099,7 +1094,6 @@ impl<const D: usize> Engine<D> {
                     perp(&g.n, &g.tau) * (-self.obstacles[k].friction)
                 })
                 .collect();
-            let mut col = vec![0.0; n];
             for (j, &aj) in dir_nodes.iter().enumerate() {
                 self.saddle_column(&rows, aj, &hprime[j], &mut col);
                 let xj = x[row_of[j]];
@@ -1107,18 +1101,39 @@ impl<const D: usize> Engine<D> {
                     jac[(i, n + j)] = xj * col[i];
                 }
             }
+            // The contact forces of x scattered onto the candidate dofs: u = ul + M W + N α.
+            let m = self.body.m;
+            let mut wf = vec![0.0; m];
+            for (j, rj) in rows.iter().enumerate() {
+                for d in 0..D {
+                    if let Some(p) = dof[rj.a][d] {
+                        wf[p] += rj.h[d] * x[j];
+                    }
+                }
+            }
             let modes = &self.body.modes;
             let mut wscale: f64 = 0.0;
             let mut ws = Vec::with_capacity(nd);
+            let mut v = vec![0.0; m];
             for (i, &ai) in dir_nodes.iter().enumerate() {
                 let g = geom[ai].as_ref().expect("slip");
                 let tp = perp(&g.n, &g.tau);
-                // Row of τ⊥ᵀ (u_i as a function of x): τ⊥ᵀ M_{i,a_j} h_j and τ⊥ᵀ N_i.
+                // v = M τ⊥ at node i (M symmetric: its columns at the node's dofs).
+                v.iter_mut().for_each(|e| *e = 0.0);
                 let mut u_i = self.node_u(&ul, ai);
+                for d in 0..D {
+                    let Some(p) = dof[ai][d] else { continue };
+                    let c = minv.col_as_slice(p);
+                    u_i[d] += c.iter().zip(&wf).map(|(a, b)| a * b).sum::<f64>();
+                    if tp[d] != 0.0 {
+                        for (e, ce) in v.iter_mut().zip(c) {
+                            *e += tp[d] * ce;
+                        }
+                    }
+                }
+                // Row of τ⊥ᵀ (u_i as a function of x): h_jᵀ (M τ⊥)_j and τ⊥ᵀ N_i.
                 for (j, rj) in rows.iter().enumerate() {
-                    let v = mblock(ai, rj.a, &rj.h);
-                    jac[(n + i, j)] = tp.dot(&v);
-                    u_i += v * x[j];
+                    jac[(n + i, j)] = rj.h.dot(&self.node_u(&v, rj.a));
                 }
                 for q in 0..self.body.n_modes() {
                     let mut nq = SVector::<f64, D>::zeros();
@@ -1135,7 +1150,7 @@ impl<const D: usize> Engine<D> {
                 u_scale = u_scale.max(u_i.amax()).max(base_of[i].amax());
                 ws.push(w);
                 for (j, &aj) in dir_nodes.iter().enumerate() {
-                    jac[(n + i, n + j)] = x[row_of[j]] * tp.dot(&mblock(ai, aj, &hprime[j]));
+                    jac[(n + i, n + j)] = x[row_of[j]] * hprime[j].dot(&self.node_u(&v, aj));
                 }
                 jac[(n + i, n + i)] -= w.dot(&g.tau);
                 r[n + i] = w.dot(&tp);
@@ -1159,11 +1174,28 @@ impl<const D: usize> Engine<D> {
         };
         // Start: the saddle solution for the starting directions (least squares when they
         // leave it singular).
-        *solves += 1;
-        let mut x = {
-            let a_mat = self.saddle_matrix(&rows0);
+        let mut x = if base.is_some() && omega_nodes.is_empty() {
+            // Corrector: the predicted state `st` gives the start directly — a stick row's
+            // multiplier is its force component, a slip row's the normal force ρ, and the mode
+            // amplitudes are α = Nᵀu (M F ⊥ N for self-equilibrated F).
+            let mut x0 = vec![0.0; n];
+            for (i, ri) in rows0.iter().enumerate() {
+                let f = st.contacts[ri.a].force;
+                x0[i] = match st.contacts[ri.a].mode {
+                    Mode::Slip { .. } => f.dot(&ri.g),
+                    _ => f.dot(&ri.h),
+                };
+            }
+            for q in 0..self.body.n_modes() {
+                x0[nc + q] = (0..self.body.m)
+                    .map(|k| self.body.modes[(k, q)] * st.u[k])
+                    .sum();
+            }
+            x0
+        } else {
+            *solves += 1;
             let (b, _) = self.saddle_rhs(st, &rows0, &main_rhs(&rows0));
-            Self::dense_solve(&a_mat, &b, true)?
+            Self::dense_solve(&a0, &b, true)?
         };
         let start: Vec<Option<SlipGeom<D>>> = geom.to_vec();
         let x_start = x.clone();
@@ -2385,9 +2417,8 @@ impl<const D: usize> Engine<D> {
             .max(du.abs())
             .max(e.load_work.abs())
             .max(e.obstacle_work.iter().fold(0.0f64, |s, x| s.max(x.abs())))
-            // Floor: a run doing no work (all sticking on fixed supports) has only round-off.
-            // (a work of 1e-10 of the force scale over the body's size: below it, e.g. for a
-            // body sticking where it stands, only round-off is left to compare)
+            // Floor: a work of 1e-10 of the force scale over the body's size. Below it (e.g.
+            // a body sticking where it stands, doing no work) only round-off is compared.
             .max(1e-10 * fs * self.length_scale)
             .max(1e-300);
         Invariants {
