@@ -639,3 +639,83 @@ fn hertz_cylinder_plane_stress_half_width_converges() {
         "error must shrink: {errs:?}"
     );
 }
+
+/// An L-shaped drag (full model): indentation, μ = 0.3, a pull along x into partial slip, then
+/// a pull along y, so that every slip direction in the slip annulus turns by up to 90°.
+/// Returns the final sphere force, the dissipation and the number of segments.
+fn l_drag(max_slip_turn: f64) -> ([f64; 3], f64, usize) {
+    let (r, a_t) = (0.05, 0.005);
+    let delta = a_t * a_t / r;
+    let h0 = a_t / 3.0;
+    let l = 6.0 * a_t;
+    let xs = graded_sym(h0, 5, 1.7, l);
+    let zs: Vec<f64> = graded(h0, 4, 1.7, l).iter().rev().map(|z| -z).collect();
+    let mesh = box_tets(&xs, &xs, &zs);
+    let mat = Material::new(1e5, 0.3, 1000.0).unwrap();
+    let body = body_from_mesh(
+        &mesh,
+        &mat,
+        [0.0; 3],
+        |x| [x[2] <= -l + 1e-12; 3],
+        |x| x[2] == 0.0 && (x[0] * x[0] + x[1] * x[1]).sqrt() <= 1.6 * a_t,
+    );
+    let sphere = Obstacle {
+        name: "indenter".into(),
+        shape: Shape::Sphere {
+            center: v3(0.0, 0.0, r),
+            radius: r,
+        },
+        friction: 0.0,
+        role: Role::Finger(0),
+    };
+    let settings = Settings {
+        max_slip_turn,
+        ..Settings::default()
+    };
+    let mut eng = Engine::new(body.condense().unwrap(), vec![sphere], settings).unwrap();
+    let mut st = eng.initial_state();
+    eng.reset_energy(&mut st);
+    let r1 = eng.run_stage(&mut st, &Stage::translate(vec![v3(0.0, 0.0, -1.0)], delta));
+    assert_eq!(r1.status, Status::Completed);
+    eng.set_friction(0, 0.3, &mut st).unwrap();
+    let mut segments = 0;
+    for dir in [v3(1.0, 0.0, 0.0), v3(0.0, 1.0, 0.0)] {
+        let r = eng.run_stage(&mut st, &Stage::translate(vec![dir], 6e-5));
+        assert_eq!(r.status, Status::Completed, "turn {max_slip_turn}");
+        assert_invariants(&r.worst, "L drag");
+        assert!(r.worst.dissipation >= 0.0);
+        segments += r.segments;
+    }
+    let f = eng.obstacle_force(&st, 0);
+    ([f[0], f[1], f[2]], st.energy.dissipation, segments)
+}
+
+/// The 3D slip path converges as the turn limit shrinks (implicit slip directions, first
+/// order): the errors of the final tangential force and of the dissipation against a 4× finer
+/// limit fall with the limit, and the default limit is close to the finest.
+#[test]
+fn slip_path_converges_with_the_turn_limit() {
+    let runs: Vec<_> = [0.2, 0.05, 0.0125].iter().map(|&t| l_drag(t)).collect();
+    let (f_ref, d_ref, _) = runs[2];
+    let tang = |f: [f64; 3]| (f[0] * f[0] + f[1] * f[1]).sqrt();
+    let err_f: Vec<f64> = runs[..2]
+        .iter()
+        .map(|(f, _, _)| {
+            ((f[0] - f_ref[0]).powi(2) + (f[1] - f_ref[1]).powi(2)).sqrt() / tang(f_ref)
+        })
+        .collect();
+    let err_d: Vec<f64> = runs[..2]
+        .iter()
+        .map(|(_, d, _)| (d - d_ref).abs() / d_ref)
+        .collect();
+    for (t, (f, d, s)) in [0.2, 0.05, 0.0125].iter().zip(&runs) {
+        println!("turn {t}: force {f:?} N, dissipation {d:e} J, {s} segments");
+    }
+    println!("errors vs 0.0125 rad: force {err_f:?}, dissipation {err_d:?}");
+    assert!(runs[1].2 > runs[0].2, "a smaller limit takes more steps");
+    assert!(err_f[1] < err_f[0] && err_d[1] < err_d[0]);
+    assert!(
+        err_f[1] < 1e-2 && err_d[1] < 1e-2,
+        "default limit: {err_f:?} {err_d:?}"
+    );
+}
