@@ -1062,28 +1062,27 @@ impl<const D: usize> Engine<D> {
             let rows = mk_rows(geom);
             let mut col = vec![0.0; n];
             let mut jac = Mat::<f64>::zeros(n + nd, n + nd);
-            for j in 0..n {
-                for i in 0..n {
-                    jac[(i, j)] = a0[(i, j)];
-                }
-            }
+            jac.as_mut().submatrix_mut(0, 0, n, n).copy_from(&a0);
             for (j, &aj) in dir_nodes.iter().enumerate() {
                 self.saddle_column(&rows, aj, &rows[row_of[j]].h, &mut col);
-                for i in 0..n {
-                    jac[(i, row_of[j])] = col[i];
-                }
+                jac.col_as_slice_mut(row_of[j])[..n].copy_from_slice(&col);
             }
             let (b, ul) = self.saddle_rhs(st, &rows, &main_rhs(&rows));
-            let mut r = vec![0.0; n + nd];
+            // r = A x − b column by column (contiguous), with the size of its terms.
+            let mut r: Vec<f64> = b.iter().map(|v| -v).collect();
+            r.resize(n + nd, 0.0);
             let mut ax_scale: f64 = b.iter().fold(0.0, |m, v| m.max(v.abs()));
-            for i in 0..n {
-                let mut acc = -b[i];
-                for j in 0..n {
-                    let t = jac[(i, j)] * x[j];
-                    ax_scale = ax_scale.max(t.abs());
-                    acc += t;
+            for j in 0..n {
+                let xj = x[j];
+                if xj == 0.0 {
+                    continue;
                 }
-                r[i] = acc;
+                let c = &jac.col_as_slice(j)[..n];
+                let cmax = c.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                ax_scale = ax_scale.max(cmax * xj.abs());
+                for (ri, ci) in r[..n].iter_mut().zip(c) {
+                    *ri += ci * xj;
+                }
             }
             let mut u_scale: f64 = 0.0;
             let hprime: Vec<SVector<f64, D>> = dir_nodes
