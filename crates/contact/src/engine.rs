@@ -368,6 +368,8 @@ struct Row<const D: usize> {
     h: SVector<f64, D>,
     target: f64,
     rate: f64,
+    /// Condensed dof of a stick row (`g = h = e_d`): its block of the matrix is `M`'s.
+    stick_dof: Option<usize>,
 }
 
 /// Internal: per-slip-node geometry used to build rows.
@@ -409,6 +411,8 @@ pub struct Engine<const D: usize> {
     homotopy_count: (AtomicUsize, AtomicUsize),
     /// Largest diagonal entry of the condensed stiffness (N/m).
     stiffness_scale: f64,
+    /// Cholesky factor of `M` on the stick dofs of the last partitioned solve (dofs, L).
+    stick_factor: std::sync::Mutex<Option<(Vec<usize>, Mat<f64>)>>,
 }
 
 fn tangential<const D: usize>(v: &SVector<f64, D>, n: &SVector<f64, D>) -> SVector<f64, D> {
@@ -465,6 +469,7 @@ impl<const D: usize> Engine<D> {
         let stiffness_scale = (0..body.m).fold(0.0f64, |m, i| m.max(body.s[(i, i)].abs()));
         Ok(Engine {
             stiffness_scale,
+            stick_factor: std::sync::Mutex::new(None),
             body,
             obstacles: obs,
             settings,
@@ -630,6 +635,7 @@ impl<const D: usize> Engine<D> {
                         h: e,
                         target: st.contacts[a].anchor[d] + st.offsets[k][d],
                         rate: v[d],
+                        stick_dof: self.body.dof[a][d],
                     });
                 }
             }
@@ -643,6 +649,7 @@ impl<const D: usize> Engine<D> {
                     h: g.n - g.tau * mu,
                     target: g.n.dot(&(g.proj - self.body.x0[a])),
                     rate: g.n.dot(&v),
+                    stick_dof: None,
                 });
             }
         }
@@ -863,6 +870,9 @@ impl<const D: usize> Engine<D> {
         let x = if !singular {
             Mat::<f64>::from_fn(n, 1, |i, _| ys[i] * scale[i])
         } else {
+            if std::env::var_os("SOFTGRASP_CONTACT_DEBUG").is_some() {
+                eprintln!("   dense solve: singular ({n} rows, pivot ratio {ratio:e}), SVD");
+            }
             let svd = a_mat.thin_svd().map_err(|_| SolveFail::Inconsistent)?;
             let x = svd.pseudoinverse() * &bm;
             if !lsq {
@@ -881,6 +891,129 @@ impl<const D: usize> Engine<D> {
         }
     }
 
+    /// Solves a system whose leading unknowns are the multipliers of `rows` (the saddle
+    /// matrix, or the Newton Jacobian that borders it). Rows of sticking nodes have `g = h =
+    /// e_d`, so their block is the principal submatrix `M_FF` of the SPD `M` on their dofs, the
+    /// same for every solve while the stick set is: with many of them it is factored once
+    /// (Cholesky, cached across solves) and the rest solved by its Schur complement,
+    /// `(J_VV − J_VF M_FF⁻¹ J_FV) z_V = b_V − J_VF M_FF⁻¹ b_F` (dense LU as in
+    /// [`Self::dense_solve`]); otherwise, or when the Schur complement is singular, the whole
+    /// system goes to [`Self::dense_solve_info`].
+    fn solve_system(
+        &self,
+        a: &Mat<f64>,
+        b: &[f64],
+        lsq: bool,
+        rows: &[Row<D>],
+    ) -> Result<(Vec<f64>, bool), SolveFail> {
+        use faer::linalg::matmul::matmul;
+        use faer::linalg::triangular_solve::{
+            solve_lower_triangular_in_place, solve_upper_triangular_in_place,
+        };
+        use faer::{Accum, Par};
+        let n = a.nrows();
+        let (fi, fd): (Vec<usize>, Vec<usize>) = rows
+            .iter()
+            .enumerate()
+            .filter_map(|(j, r)| r.stick_dof.map(|p| (j, p)))
+            .unzip();
+        let nf = fi.len();
+        // Below this size one LU of the whole system is as cheap.
+        if nf < 48 || nf == n {
+            return Self::dense_solve_info(a, b, lsq);
+        }
+        let mut is_f = vec![false; n];
+        for &j in &fi {
+            is_f[j] = true;
+        }
+        let vi: Vec<usize> = (0..n).filter(|&j| !is_f[j]).collect();
+        let nv = vi.len();
+        let mut cache = self.stick_factor.lock().unwrap_or_else(|e| e.into_inner());
+        if cache.as_ref().map(|(d, _)| d != &fd).unwrap_or(true) {
+            let minv = &self.body.minv;
+            let mut l = Mat::<f64>::from_fn(nf, nf, |i, j| minv[(fd[i], fd[j])]);
+            use faer::dyn_stack::{MemBuffer, MemStack};
+            use faer::linalg::cholesky::llt::factor;
+            let ok = factor::cholesky_in_place(
+                l.as_mut(),
+                Default::default(),
+                Par::Seq,
+                MemStack::new(&mut MemBuffer::new(
+                    factor::cholesky_in_place_scratch::<f64>(nf, Par::Seq, Default::default()),
+                )),
+                Default::default(),
+            )
+            .is_ok();
+            if !ok {
+                *cache = None;
+                drop(cache);
+                return Self::dense_solve_info(a, b, lsq);
+            }
+            *cache = Some((fd.clone(), l));
+        }
+        let l = &cache.as_ref().expect("factor").1;
+        let lref = l.as_ref();
+        // Y = L⁻¹ J_FV, Z = L⁻¹ J_VFᵀ, y = L⁻¹ b_F.
+        let mut yv = Mat::<f64>::from_fn(nf, nv + 1, |i, j| {
+            if j < nv {
+                a[(fi[i], vi[j])]
+            } else {
+                b[fi[i]]
+            }
+        });
+        let mut z = Mat::<f64>::from_fn(nf, nv, |i, j| a[(vi[j], fi[i])]);
+        solve_lower_triangular_in_place(lref, yv.as_mut(), Par::Seq);
+        solve_lower_triangular_in_place(lref, z.as_mut(), Par::Seq);
+        // Schur complement and its right-hand side in one product: [J_VV | b_V] − Zᵀ [Y | y].
+        let mut sch = Mat::<f64>::from_fn(nv, nv + 1, |i, j| {
+            if j < nv {
+                a[(vi[i], vi[j])]
+            } else {
+                b[vi[i]]
+            }
+        });
+        matmul(
+            sch.as_mut(),
+            Accum::Add,
+            z.transpose(),
+            yv.as_ref(),
+            -1.0,
+            Par::Seq,
+        );
+        let s_mat = Mat::<f64>::from_fn(nv, nv, |i, j| sch[(i, j)]);
+        let s_rhs: Vec<f64> = (0..nv).map(|i| sch[(i, nv)]).collect();
+        let (zv, singular) =
+            Self::dense_solve_info(&s_mat, &s_rhs, false).unwrap_or((vec![], true));
+        if singular {
+            drop(cache);
+            return Self::dense_solve_info(a, b, lsq);
+        }
+        // z_F = L⁻ᵀ (y − Y z_V).
+        let mut zf = Mat::<f64>::from_fn(nf, 1, |i, _| yv[(i, nv)]);
+        let zvm = Mat::<f64>::from_fn(nv, 1, |i, _| zv[i]);
+        matmul(
+            zf.as_mut(),
+            Accum::Add,
+            yv.as_ref().subcols(0, nv),
+            zvm.as_ref(),
+            -1.0,
+            Par::Seq,
+        );
+        solve_upper_triangular_in_place(lref.transpose(), zf.as_mut(), Par::Seq);
+        let mut x = vec![0.0; n];
+        for (k, &j) in fi.iter().enumerate() {
+            x[j] = zf[(k, 0)];
+        }
+        for (k, &j) in vi.iter().enumerate() {
+            x[j] = zv[k];
+        }
+        if x.iter().all(|v| v.is_finite()) {
+            Ok((x, false))
+        } else {
+            Err(SolveFail::Inconsistent)
+        }
+    }
+
     /// Solves the saddle system of `rows` for one right-hand side.
     fn solve(
         &self,
@@ -892,7 +1025,7 @@ impl<const D: usize> Engine<D> {
         *solves += 1;
         let a_mat = self.saddle_matrix(rows);
         let (b, ul) = self.saddle_rhs(st, rows, rhs);
-        let x = Self::dense_solve(&a_mat, &b, false)?;
+        let x = self.solve_system(&a_mat, &b, false, rows)?.0;
         self.saddle_solution(st, rows, &x, &ul)
     }
 
@@ -986,12 +1119,22 @@ impl<const D: usize> Engine<D> {
                 let g = geom[a].as_ref().expect("slip");
                 let k = st.contacts[a].mode.obstacle().expect("active");
                 let tp = perp(&g.n, &g.tau);
+                // A node on a symmetry plane slipping in it cannot slip across it (that dof
+                // is fixed): its row would be zero.
+                let free: f64 = (0..D)
+                    .filter(|&d| self.body.dof[a][d].is_some())
+                    .map(|d| tp[d] * tp[d])
+                    .sum();
+                if free <= 1e-24 {
+                    continue;
+                }
                 rows.push(Row {
                     a,
                     g: tp,
                     h: tp,
                     target: 0.0,
                     rate: tp.dot(&self.vel(stage, k)),
+                    stick_dof: None,
                 });
             }
             rows
@@ -1194,7 +1337,7 @@ impl<const D: usize> Engine<D> {
         } else {
             *solves += 1;
             let (b, _) = self.saddle_rhs(st, &rows0, &main_rhs(&rows0));
-            Self::dense_solve(&a0, &b, true)?
+            self.solve_system(&a0, &b, true, &rows0)?.0
         };
         let start: Vec<Option<SlipGeom<D>>> = geom.to_vec();
         let x_start = x.clone();
@@ -1216,7 +1359,7 @@ impl<const D: usize> Engine<D> {
             let neg: Vec<f64> = r.iter().map(|v| -v).collect();
             // A singular Jacobian (e.g. a direction left undetermined by a vanishing force
             // and slip) gets the minimum-norm step; the residual check below decides.
-            let Ok((step, singular)) = Self::dense_solve_info(&jac, &neg, true) else {
+            let Ok((step, singular)) = self.solve_system(&jac, &neg, true, &rows0) else {
                 last_step = f64::INFINITY;
                 break;
             };
