@@ -1966,6 +1966,7 @@ impl<const D: usize> Engine<D> {
             1
         };
         let mut converged = false;
+        let mut anderson: Vec<(Vec<f64>, Vec<f64>)> = Vec::new();
         let mut prev_tau: Vec<SVector<f64, D>> = st.contacts.iter().map(|c| c.slip_dir).collect();
         for _it in 0..max_it {
             // Geometry (normal, closest point) at the iterate; directions warm-started.
@@ -1996,6 +1997,21 @@ impl<const D: usize> Engine<D> {
             for (k, v) in sol.u.iter().enumerate() {
                 diff = diff.max((v - s1.u[k]).abs());
             }
+            let done = !curved || diff <= du_tol;
+            // The geometry iteration is a fixed point u ← G(u) (normals and closest points at
+            // u, then the linear solve); it contracts slowly where only the curvature of an
+            // obstacle holds the body (e.g. a frictionless body pushed by one fingertip).
+            // Anderson acceleration (depth 3) on u; the accepted state is always a solve's.
+            let next = if done || !curved {
+                None
+            } else {
+                let f: Vec<f64> = sol.u.iter().zip(&s1.u).map(|(g, x)| g - x).collect();
+                anderson.push((sol.u.clone(), f));
+                if anderson.len() > 4 {
+                    anderson.remove(0);
+                }
+                anderson_mix(&anderson)
+            };
             s1.u = sol.u;
             for (a, c) in s1.contacts.iter_mut().enumerate() {
                 c.force = sol.forces[a];
@@ -2004,9 +2020,12 @@ impl<const D: usize> Engine<D> {
                     prev_tau[a] = g.tau;
                 }
             }
-            if !curved || diff <= du_tol {
+            if done {
                 converged = true;
                 break;
+            }
+            if let Some(u_next) = next {
+                s1.u = u_next;
             }
         }
         if !converged {
@@ -2656,6 +2675,47 @@ impl<const D: usize> Engine<D> {
     pub fn full_displacement(&self, st: &State<D>) -> Vec<f64> {
         self.body.recover(&st.u, st.lambda)
     }
+}
+
+/// Anderson mixing (type II) of a fixed-point history `(G(x_k), f_k = G(x_k) − x_k)`, oldest
+/// first: `x_next = G_k − ΔG γ` with `γ = argmin |f_k − ΔF γ|` over the differences of
+/// consecutive entries. `None` with fewer than two entries or an ill-conditioned least-squares
+/// problem (the plain update is used then).
+fn anderson_mix(hist: &[(Vec<f64>, Vec<f64>)]) -> Option<Vec<f64>> {
+    let k = hist.len();
+    if k < 2 {
+        return None;
+    }
+    let (gk, fk) = &hist[k - 1];
+    let nd = k - 1;
+    let df: Vec<Vec<f64>> = (0..nd)
+        .map(|j| fk.iter().zip(&hist[j].1).map(|(a, b)| a - b).collect())
+        .collect();
+    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+    let mut ata = nalgebra::DMatrix::<f64>::zeros(nd, nd);
+    let mut atb = nalgebra::DVector::<f64>::zeros(nd);
+    for i in 0..nd {
+        for j in 0..nd {
+            ata[(i, j)] = dot(&df[i], &df[j]);
+        }
+        atb[i] = dot(&df[i], fk);
+    }
+    let scale = (0..nd).fold(0.0f64, |m, i| m.max(ata[(i, i)]));
+    if !(scale > 0.0) {
+        return None;
+    }
+    let svd = ata.clone().svd(true, true);
+    if svd.singular_values.min() < 1e-12 * scale {
+        return None;
+    }
+    let gamma = svd.solve(&atb, 0.0).ok()?;
+    let mut x = gk.clone();
+    for j in 0..nd {
+        for (xi, (a, b)) in x.iter_mut().zip(gk.iter().zip(&hist[j].0)) {
+            *xi -= gamma[j] * (a - b);
+        }
+    }
+    x.iter().all(|v| v.is_finite()).then_some(x)
 }
 
 /// Solves `A x = b` by LU with partial pivoting, sequentially: the saddle systems have at most
