@@ -317,7 +317,7 @@ impl<const D: usize> ElasticBody<D> {
             let kcp = kicr.symbolic().col_ptr();
             let kri = kicr.symbolic().row_idx();
             let kv = kicr.val();
-            const W: usize = 32;
+            const W: usize = 128;
             let chunks: Vec<usize> = (0..m).step_by(W).collect();
             let blocks: Vec<(usize, Mat<f64>)> = chunks
                 .par_iter()

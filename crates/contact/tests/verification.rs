@@ -719,3 +719,151 @@ fn slip_path_converges_with_the_turn_limit() {
         "default limit: {err_f:?} {err_d:?}"
     );
 }
+
+/// Planar (plane stress) Cattaneo–Mindlin for a rigid cylinder: after a frictionless
+/// indentation to the Hertz half-width b, μ = 0.3 and the cylinder moves along x in small
+/// stages. Returns, for each stage end, (Q/μP, stick half-width from the nodes, b from the
+/// pressure's second moment), and the final status.
+fn mindlin_cylinder(cells_per_b: usize, stages: usize, dx: f64) -> (Vec<(f64, f64, f64)>, Status) {
+    use softgrasp_contact::nalgebra::Vector2;
+    use softgrasp_mesh::TriMesh;
+    let (r, b_t, thick, e, mu) = (0.05, 0.002, 0.01, 1e5, 0.3);
+    let delta = b_t * b_t / r;
+    let h0 = b_t / cells_per_b as f64;
+    let l = 25.0 * b_t;
+    let xs = graded_sym(h0, 2 * cells_per_b, 1.3, l);
+    let ys: Vec<f64> = graded(h0, 2 * cells_per_b, 1.3, l)
+        .iter()
+        .rev()
+        .map(|y| -y)
+        .collect();
+    let (nx, ny) = (xs.len(), ys.len());
+    let id = |i: usize, j: usize| j * nx + i;
+    let mut nodes = Vec::new();
+    for y in &ys {
+        for x in &xs {
+            nodes.push([*x, *y]);
+        }
+    }
+    let mut tris = Vec::new();
+    for j in 0..ny - 1 {
+        for i in 0..nx - 1 {
+            tris.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
+            tris.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
+        }
+    }
+    let mesh = TriMesh { nodes, tris };
+    let mat = Material::new(e, 0.3, 1000.0).unwrap();
+    let k = softgrasp_fem::assembly::assemble_stiffness_2d(&mesh, &mat, thick).unwrap();
+    let mut fixed = Vec::new();
+    let mut candidates = Vec::new();
+    for (i, p) in mesh.nodes.iter().enumerate() {
+        if p[1] <= -l + 1e-12 {
+            fixed.extend([2 * i, 2 * i + 1]);
+        }
+        if p[1] == 0.0 && p[0].abs() <= 2.0 * b_t {
+            candidates.push(i);
+        }
+    }
+    let body = softgrasp_contact::ElasticBody::<2> {
+        stiffness: k,
+        positions: mesh
+            .nodes
+            .iter()
+            .map(|p| Vector2::new(p[0], p[1]))
+            .collect(),
+        fixed_dofs: fixed,
+        load: vec![0.0; 2 * mesh.nodes.len()],
+        candidates,
+    };
+    let circle = Obstacle {
+        name: "cylinder".into(),
+        shape: Shape::Sphere {
+            center: Vector2::new(0.0, r),
+            radius: r,
+        },
+        friction: 0.0,
+        role: Role::Finger(0),
+    };
+    let mut eng = Engine::new(body.condense().unwrap(), vec![circle], Settings::default()).unwrap();
+    let mut st = eng.initial_state();
+    eng.reset_energy(&mut st);
+    let res = eng.run_stage(
+        &mut st,
+        &Stage::translate(vec![Vector2::new(0.0, -1.0)], delta),
+    );
+    assert_eq!(res.status, Status::Completed);
+    assert_invariants(&res.worst, "cylinder normal");
+    // b from the pressure's second moment ∫x²p / ∫p = b²/4.
+    let (mut p, mut m2) = (0.0, 0.0);
+    for (a, c) in st.contacts.iter().enumerate() {
+        let x = eng.body.x0[a][0];
+        p -= c.force[1];
+        m2 -= c.force[1] * x * x;
+    }
+    let b = 2.0 * (m2 / p).sqrt();
+    eng.set_friction(0, mu, &mut st).unwrap();
+    let mut out = Vec::new();
+    let mut status = Status::Completed;
+    for _ in 0..stages {
+        let mut stage = Stage::translate(vec![Vector2::new(1.0, 0.0)], dx);
+        stage.stop_on_gross_slip = vec![0];
+        let r2 = eng.run_stage(&mut st, &stage);
+        assert_invariants(&r2.worst, "cylinder tangential");
+        let work: f64 = st.energy.obstacle_work.iter().map(|w| w.abs()).sum();
+        assert!(
+            st.energy.dissipation >= -1e-9 * work,
+            "dissipation {:e} (work {work:e})",
+            st.energy.dissipation
+        );
+        let f = eng.obstacle_force(&st, 0);
+        let (q, pn) = (-f[0], f[1].abs());
+        // Stick half-width: half the extent of the sticking nodes, each node standing for a
+        // cell width h0 (the zone may be off-centre: a rigid cylinder on a compressible body
+        // couples the normal and tangential tractions).
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for (a, c) in st.contacts.iter().enumerate() {
+            if matches!(c.mode, Mode::Stick { .. }) {
+                lo = lo.min(eng.body.x0[a][0]);
+                hi = hi.max(eng.body.x0[a][0]);
+            }
+        }
+        let c_fem = if hi >= lo { 0.5 * (hi - lo + h0) } else { 0.0 };
+        out.push((q.abs() / (mu * pn), c_fem, b));
+        status = r2.status;
+        if !status.completed() {
+            break;
+        }
+    }
+    (out, status)
+}
+
+/// 2D friction with partial slip (events C, slip directions as signs): the stick zone of a
+/// rigid cylinder under a tangential load Q < μP has the half-width c = b (1 − Q/μP)^{1/2}
+/// (Cattaneo–Mindlin for line contact) within 10 % of b (the mesh has ~5.4 cells per b, so
+/// that is about half a cell) for 0.2 < Q/μP < 0.9; the cylinder slides as a whole (every
+/// contact slipping) only when Q reaches μP (0.99 < Q/μP ≤ 1: the normals of a curved contact
+/// tilt the global force components by O(x/R)).
+#[test]
+fn planar_cattaneo_mindlin_stick_zone_and_gross_slip() {
+    let (rows, status) = mindlin_cylinder(8, 30, 4e-6);
+    let mut checked = 0;
+    for &(ratio, c_fem, b) in &rows {
+        let c_th = b * (1.0 - ratio.min(1.0)).sqrt();
+        println!("Q/μP {ratio:.4}: stick half-width {c_fem:.4e} vs {c_th:.4e} (b = {b:.4e})");
+        if ratio > 0.2 && ratio < 0.9 {
+            assert!(
+                (c_fem - c_th).abs() <= 0.1 * b,
+                "Q/μP = {ratio}: c = {c_fem} vs {c_th}"
+            );
+            checked += 1;
+        }
+        assert!(ratio <= 1.0 + 1e-9, "tangential load beyond μP: {ratio}");
+    }
+    assert!(checked >= 3, "too few partial-slip states: {rows:?}");
+    let last = rows.last().expect("stages").0;
+    assert!(
+        matches!(status, Status::Stopped { .. }) && last > 0.99,
+        "gross slip at Q/μP = {last}: {status:?}"
+    );
+}
