@@ -1924,12 +1924,18 @@ impl<const D: usize> Engine<D> {
 
     /// Exact state at `st.param + h` with the modes of `st`: predictor + corrector.
     /// Returns `None` when the corrector does not converge or a slip direction turns too much.
+    ///
+    /// The start of the iteration is the affine predictor, or with `guess = (a, b, w)` the
+    /// blend `(1 − w) a + w b` of two corrected states of the same segment around `h` (second
+    /// order in the distance between them: the mid-step state of the energy integral and the
+    /// event location start there).
     fn correct(
         &self,
         st: &State<D>,
         r: &Sol<D>,
         stage: &Stage<D>,
         h: f64,
+        guess: Option<(&State<D>, &State<D>, f64)>,
         solves: &mut usize,
     ) -> Option<State<D>> {
         let mut s1 = st.clone();
@@ -1939,11 +1945,27 @@ impl<const D: usize> Engine<D> {
         for k in 0..self.obstacles.len() {
             s1.offsets[k] = st.offsets[k] + self.vel(stage, k) * h;
         }
-        for (k, v) in s1.u.iter_mut().enumerate() {
-            *v += h * r.u[k];
-        }
-        for (a, c) in s1.contacts.iter_mut().enumerate() {
-            c.force += r.forces[a] * h;
+        match guess {
+            None => {
+                for (k, v) in s1.u.iter_mut().enumerate() {
+                    *v += h * r.u[k];
+                }
+                for (a, c) in s1.contacts.iter_mut().enumerate() {
+                    c.force += r.forces[a] * h;
+                }
+            }
+            Some((ga, gb, w)) => {
+                for (k, v) in s1.u.iter_mut().enumerate() {
+                    *v = (1.0 - w) * ga.u[k] + w * gb.u[k];
+                }
+                for (a, c) in s1.contacts.iter_mut().enumerate() {
+                    c.force = ga.contacts[a].force * (1.0 - w) + gb.contacts[a].force * w;
+                    let t = ga.contacts[a].slip_dir * (1.0 - w) + gb.contacts[a].slip_dir * w;
+                    if t.norm() > 0.0 {
+                        c.slip_dir = t.normalize();
+                    }
+                }
+            }
         }
         let curved = st.contacts.iter().any(|c| match c.mode {
             Mode::Slip { obstacle: k } => !self.obstacles[k].is_flat(),
@@ -1967,7 +1989,7 @@ impl<const D: usize> Engine<D> {
         };
         let mut converged = false;
         let mut anderson: Vec<(Vec<f64>, Vec<f64>)> = Vec::new();
-        let mut prev_tau: Vec<SVector<f64, D>> = st.contacts.iter().map(|c| c.slip_dir).collect();
+        let mut prev_tau: Vec<SVector<f64, D>> = s1.contacts.iter().map(|c| c.slip_dir).collect();
         for _it in 0..max_it {
             // Geometry (normal, closest point) at the iterate; directions warm-started.
             let mut geom: Vec<Option<SlipGeom<D>>> = vec![None; st.contacts.len()];
@@ -2291,7 +2313,14 @@ impl<const D: usize> Engine<D> {
                         _ => false,
                     });
                     let sm = if curved {
-                        self.correct(st, &rates, stage, 0.5 * (s1.param - st.param), &mut solves)
+                        self.correct(
+                            st,
+                            &rates,
+                            stage,
+                            0.5 * (s1.param - st.param),
+                            Some((st, &s1, 0.5)),
+                            &mut solves,
+                        )
                     } else {
                         None
                     };
@@ -2312,7 +2341,7 @@ impl<const D: usize> Engine<D> {
                         break Status::CorrectorFailed { param: st.param };
                     }
                     let h_try = (1e-9 * (t_end - st.param)).max(eps_t);
-                    let probe = self.correct(st, &rates, stage, h_try, &mut solves);
+                    let probe = self.correct(st, &rates, stage, h_try, None, &mut solves);
                     let Some(p) = probe else {
                         break Status::CorrectorFailed { param: st.param };
                     };
@@ -2385,6 +2414,8 @@ impl<const D: usize> Engine<D> {
         let span = 1e-15 * (1.0 + st.param.abs() + h_full.abs());
         let (mut lo, mut hi) = (0.0, h_full);
         let mut best: Option<State<D>> = None;
+        // The last corrected state beyond the event (at `hi`).
+        let mut hi_state: Option<(f64, State<D>)> = None;
         let mut target: Option<(usize, u8)> = None;
         let (mut phi_lo, mut phi_hi) = (0.0, 0.0);
         // The root sought is φ + shift = 0: shift = 0 normally; ½ tol when the event function
@@ -2399,7 +2430,15 @@ impl<const D: usize> Engine<D> {
             if h - lo <= span {
                 return best;
             }
-            let Some(s1) = self.correct(st, rates, stage, h, solves) else {
+            // Start from the corrected states bracketing h when there are two.
+            let guess = match (&best, &hi_state) {
+                (_, Some((hh, sh))) if *hh > lo && h < *hh => {
+                    let base = best.as_ref().unwrap_or(st);
+                    Some((base, sh, (h - lo) / (hh - lo)))
+                }
+                _ => None,
+            };
+            let Some(s1) = self.correct(st, rates, stage, h, guess, solves) else {
                 if std::env::var_os("SOFTGRASP_CONTACT_DEBUG").is_some() {
                     eprintln!("   corrector failed at h = {h:.3e}");
                 }
@@ -2450,6 +2489,7 @@ impl<const D: usize> Engine<D> {
                 }
                 hi = h;
                 phi_hi = val + shift;
+                hi_state = Some((h, s1));
                 bracketed = true;
                 if side == 1 {
                     phi_lo *= 0.5;
