@@ -1950,7 +1950,29 @@ impl<const D: usize> Engine<D> {
                 for (k, v) in s1.u.iter_mut().enumerate() {
                     *v += h * r.u[k];
                 }
+                // Slip directions of nodes with a clear friction force turn at the rate ω of
+                // the rate solution: start them turned by ω h (small turns only).
+                let mut fmax: f64 = 0.0;
+                for (a, c) in st.contacts.iter().enumerate() {
+                    if let Mode::Slip { obstacle: k } = c.mode {
+                        let n = self.active_normal(st, a, k);
+                        fmax = fmax.max(self.obstacles[k].friction * c.force.dot(&n));
+                    }
+                }
                 for (a, c) in s1.contacts.iter_mut().enumerate() {
+                    if let Mode::Slip { obstacle: k } = c.mode {
+                        let mu = self.obstacles[k].friction;
+                        let n = self.active_normal(st, a, k);
+                        let rho = st.contacts[a].force.dot(&n);
+                        if D == 3 && mu > 0.0 && mu * rho > 0.1 * fmax && fmax > 0.0 {
+                            let tp = perp(&n, &c.slip_dir);
+                            let turn = -h * r.forces[a].dot(&tp) / (mu * rho);
+                            if turn.abs() <= 0.2 {
+                                c.slip_dir =
+                                    (c.slip_dir * turn.cos() + tp * turn.sin()).normalize();
+                            }
+                        }
+                    }
                     c.force += r.forces[a] * h;
                 }
             }
