@@ -883,12 +883,7 @@ impl<const D: usize> Engine<D> {
             }
             x
         };
-        let out: Vec<f64> = (0..n).map(|i| x[(i, 0)]).collect();
-        if out.iter().all(|v| v.is_finite()) {
-            Ok((out, singular))
-        } else {
-            Err(SolveFail::Inconsistent)
-        }
+        finite_solution((0..n).map(|i| x[(i, 0)]).collect(), singular)
     }
 
     /// Solves a system whose leading unknowns are the multipliers of `rows` (the saddle
@@ -1007,11 +1002,7 @@ impl<const D: usize> Engine<D> {
         for (k, &j) in vi.iter().enumerate() {
             x[j] = zv[k];
         }
-        if x.iter().all(|v| v.is_finite()) {
-            Ok((x, false))
-        } else {
-            Err(SolveFail::Inconsistent)
-        }
+        finite_solution(x, false)
     }
 
     /// Solves the saddle system of `rows` for one right-hand side.
@@ -2736,6 +2727,15 @@ impl<const D: usize> Engine<D> {
     /// Full displacement vector (length `D n`) of a state.
     pub fn full_displacement(&self, st: &State<D>) -> Vec<f64> {
         self.body.recover(&st.u, st.lambda)
+    }
+}
+
+/// A dense solution with the flag of a singular system, refused when not finite.
+fn finite_solution(x: Vec<f64>, singular: bool) -> Result<(Vec<f64>, bool), SolveFail> {
+    if x.iter().all(|v| v.is_finite()) {
+        Ok((x, singular))
+    } else {
+        Err(SolveFail::Inconsistent)
     }
 }
 

@@ -367,15 +367,7 @@ fn mindlin(dt: f64, to_gross: bool) -> (f64, f64, f64, f64, Status) {
         },
         |x| x[2] == 0.0 && (x[0] * x[0] + x[1] * x[1]).sqrt() <= 1.5 * a_t,
     );
-    let sphere = Obstacle {
-        name: "indenter".into(),
-        shape: Shape::Sphere {
-            center: v3(0.0, 0.0, r),
-            radius: r,
-        },
-        friction: 0.0,
-        role: Role::Finger(0),
-    };
+    let sphere = indenter(r);
     let mut eng = engine(body, vec![sphere]);
     let mut st = eng.initial_state();
     eng.reset_energy(&mut st);
@@ -436,15 +428,20 @@ fn cattaneo_mindlin_stick_radius_and_gross_slip() {
     );
 }
 
-/// Small frictional sphere-on-block drag (half model): indentation, then μ = 0.3 and a
-/// tangential translation into partial slip, with the given settings.
-fn small_drag(settings: Settings) -> (Engine<3>, State<3>, StageResult<3>) {
+/// A sphere (R = 50 mm) pressed frictionlessly into a graded block to the Hertz radius
+/// a = 5 mm (h0 = a/3 near the contact), then given μ = 0.3: the half model (symmetry plane
+/// y = 0) or the full block. Returns the engine and the indented state.
+fn indented_block(full: bool, settings: Settings) -> (Engine<3>, State<3>) {
     let (r, a_t) = (0.05, 0.005);
     let delta = a_t * a_t / r;
     let h0 = a_t / 3.0;
     let l = 8.0 * a_t;
     let xs = graded_sym(h0, 5, 1.6, l);
-    let ys = graded(h0, 5, 1.6, l);
+    let ys = if full {
+        xs.clone()
+    } else {
+        graded(h0, 5, 1.6, l)
+    };
     let zs: Vec<f64> = graded(h0, 5, 1.6, l).iter().rev().map(|z| -z).collect();
     let mesh = box_tets(&xs, &ys, &zs);
     let mat = Material::new(1e5, 0.3, 1000.0).unwrap();
@@ -456,26 +453,24 @@ fn small_drag(settings: Settings) -> (Engine<3>, State<3>, StageResult<3>) {
             if x[2] <= -l + 1e-12 {
                 [true; 3]
             } else {
-                [false, x[1] == 0.0, false]
+                [false, !full && x[1] == 0.0, false]
             }
         },
         |x| x[2] == 0.0 && (x[0] * x[0] + x[1] * x[1]).sqrt() <= 1.5 * a_t,
     );
-    let sphere = Obstacle {
-        name: "indenter".into(),
-        shape: Shape::Sphere {
-            center: v3(0.0, 0.0, r),
-            radius: r,
-        },
-        friction: 0.0,
-        role: Role::Finger(0),
-    };
-    let mut eng = Engine::new(body.condense().unwrap(), vec![sphere], settings).unwrap();
+    let mut eng = Engine::new(body.condense().unwrap(), vec![indenter(r)], settings).unwrap();
     let mut st = eng.initial_state();
     eng.reset_energy(&mut st);
     let r1 = eng.run_stage(&mut st, &Stage::translate(vec![v3(0.0, 0.0, -1.0)], delta));
     assert_eq!(r1.status, Status::Completed);
     eng.set_friction(0, 0.3, &mut st).unwrap();
+    (eng, st)
+}
+
+/// Small frictional sphere-on-block drag (half model): a tangential translation into partial
+/// slip after [`indented_block`], with the given settings.
+fn small_drag(settings: Settings) -> (Engine<3>, State<3>, StageResult<3>) {
+    let (eng, mut st) = indented_block(false, settings);
     let r2 = eng.run_stage(&mut st, &Stage::translate(vec![v3(1.0, 0.0, 0.0)], 4e-5));
     (eng, st, r2)
 }
@@ -533,18 +528,26 @@ fn homotopy_fallback_reproduces_the_newton_slip_path() {
     let _ = eng;
 }
 
-/// 2D Hertz: a rigid circle (cylinder, radius R) pressed frictionlessly into a plane-stress
-/// block (half model, symmetry line x = 0, fixed base). Returns (FEM half-width from the
-/// pressure's second moment, Hertz half-width `√(4 P' R / (π E))` at the measured force per
-/// thickness P', and the stage's invariants).
-fn hertz_cylinder(cells_per_b: usize) -> (f64, f64, Invariants) {
+/// A rigid circle (cylinder, radius R = 50 mm) above a plane-stress block (E = 1e5 Pa,
+/// ν = 0.3, 10 mm thick, fixed base, graded towards the contact with `cells_per_b` uniform
+/// cells per 2 mm): a half model (symmetry line x = 0, candidates 0 ≤ x ≤ 4 mm) or the full
+/// block (candidates |x| ≤ 4 mm), indented frictionlessly by δ = b_t²/R (b_t = 2 mm). Returns
+/// the engine, the indented state, the indentation's invariants, the cell size h0 and the
+/// thickness.
+fn indented_cylinder(
+    cells_per_b: usize,
+    full: bool,
+) -> (Engine<2>, softgrasp_contact::State<2>, Invariants, f64, f64) {
     use softgrasp_contact::nalgebra::Vector2;
     use softgrasp_mesh::TriMesh;
     let (r, b_t, thick, e) = (0.05, 0.002, 0.01, 1e5);
-    let delta = b_t * b_t / r;
     let h0 = b_t / cells_per_b as f64;
     let l = 25.0 * b_t;
-    let xs = graded(h0, 2 * cells_per_b, 1.3, l);
+    let xs = if full {
+        graded_sym(h0, 2 * cells_per_b, 1.3, l)
+    } else {
+        graded(h0, 2 * cells_per_b, 1.3, l)
+    };
     let ys: Vec<f64> = graded(h0, 2 * cells_per_b, 1.3, l)
         .iter()
         .rev()
@@ -573,10 +576,10 @@ fn hertz_cylinder(cells_per_b: usize) -> (f64, f64, Invariants) {
     for (i, p) in mesh.nodes.iter().enumerate() {
         if p[1] <= -l + 1e-12 {
             fixed.extend([2 * i, 2 * i + 1]);
-        } else if p[0] == 0.0 {
+        } else if !full && p[0] == 0.0 {
             fixed.push(2 * i);
         }
-        if p[1] == 0.0 && p[0] <= 2.0 * b_t {
+        if p[1] == 0.0 && p[0].abs() <= 2.0 * b_t {
             candidates.push(i);
         }
     }
@@ -605,9 +608,19 @@ fn hertz_cylinder(cells_per_b: usize) -> (f64, f64, Invariants) {
     eng.reset_energy(&mut st);
     let res = eng.run_stage(
         &mut st,
-        &Stage::translate(vec![Vector2::new(0.0, -1.0)], delta),
+        &Stage::translate(vec![Vector2::new(0.0, -1.0)], b_t * b_t / r),
     );
     assert_eq!(res.status, Status::Completed);
+    (eng, st, res.worst, h0, thick)
+}
+
+/// 2D Hertz: a rigid circle (cylinder, radius R) pressed frictionlessly into a plane-stress
+/// block (half model, symmetry line x = 0, fixed base). Returns (FEM half-width from the
+/// pressure's second moment, Hertz half-width `√(4 P' R / (π E))` at the measured force per
+/// thickness P', and the stage's invariants).
+fn hertz_cylinder(cells_per_b: usize) -> (f64, f64, Invariants) {
+    let (r, e) = (0.05, 1e5);
+    let (eng, st, worst, _, thick) = indented_cylinder(cells_per_b, false);
     // Half model: full force = 2 Σ R_y; second moment ∫x²p / ∫p = Σ x² R_y / Σ R_y = b²/4.
     let (mut p, mut m2) = (0.0, 0.0);
     for (a, c) in st.contacts.iter().enumerate() {
@@ -618,7 +631,7 @@ fn hertz_cylinder(cells_per_b: usize) -> (f64, f64, Invariants) {
     let b_fem = 2.0 * (m2 / p).sqrt();
     let p_per_thickness = 2.0 * p / thick;
     let b_hertz = (4.0 * p_per_thickness * r / (std::f64::consts::PI * e)).sqrt();
-    (b_fem, b_hertz, res.worst)
+    (b_fem, b_hertz, worst)
 }
 
 #[test]
@@ -644,40 +657,11 @@ fn hertz_cylinder_plane_stress_half_width_converges() {
 /// a pull along y, so that every slip direction in the slip annulus turns by up to 90°.
 /// Returns the final sphere force, the dissipation and the number of segments.
 fn l_drag(max_slip_turn: f64) -> ([f64; 3], f64, usize) {
-    let (r, a_t) = (0.05, 0.005);
-    let delta = a_t * a_t / r;
-    let h0 = a_t / 3.0;
-    let l = 6.0 * a_t;
-    let xs = graded_sym(h0, 5, 1.7, l);
-    let zs: Vec<f64> = graded(h0, 4, 1.7, l).iter().rev().map(|z| -z).collect();
-    let mesh = box_tets(&xs, &xs, &zs);
-    let mat = Material::new(1e5, 0.3, 1000.0).unwrap();
-    let body = body_from_mesh(
-        &mesh,
-        &mat,
-        [0.0; 3],
-        |x| [x[2] <= -l + 1e-12; 3],
-        |x| x[2] == 0.0 && (x[0] * x[0] + x[1] * x[1]).sqrt() <= 1.6 * a_t,
-    );
-    let sphere = Obstacle {
-        name: "indenter".into(),
-        shape: Shape::Sphere {
-            center: v3(0.0, 0.0, r),
-            radius: r,
-        },
-        friction: 0.0,
-        role: Role::Finger(0),
-    };
     let settings = Settings {
         max_slip_turn,
         ..Settings::default()
     };
-    let mut eng = Engine::new(body.condense().unwrap(), vec![sphere], settings).unwrap();
-    let mut st = eng.initial_state();
-    eng.reset_energy(&mut st);
-    let r1 = eng.run_stage(&mut st, &Stage::translate(vec![v3(0.0, 0.0, -1.0)], delta));
-    assert_eq!(r1.status, Status::Completed);
-    eng.set_friction(0, 0.3, &mut st).unwrap();
+    let (eng, mut st) = indented_block(true, settings);
     let mut segments = 0;
     for dir in [v3(1.0, 0.0, 0.0), v3(0.0, 1.0, 0.0)] {
         let r = eng.run_stage(&mut st, &Stage::translate(vec![dir], 6e-5));
@@ -726,74 +710,9 @@ fn slip_path_converges_with_the_turn_limit() {
 /// pressure's second moment), and the final status.
 fn mindlin_cylinder(cells_per_b: usize, stages: usize, dx: f64) -> (Vec<(f64, f64, f64)>, Status) {
     use softgrasp_contact::nalgebra::Vector2;
-    use softgrasp_mesh::TriMesh;
-    let (r, b_t, thick, e, mu) = (0.05, 0.002, 0.01, 1e5, 0.3);
-    let delta = b_t * b_t / r;
-    let h0 = b_t / cells_per_b as f64;
-    let l = 25.0 * b_t;
-    let xs = graded_sym(h0, 2 * cells_per_b, 1.3, l);
-    let ys: Vec<f64> = graded(h0, 2 * cells_per_b, 1.3, l)
-        .iter()
-        .rev()
-        .map(|y| -y)
-        .collect();
-    let (nx, ny) = (xs.len(), ys.len());
-    let id = |i: usize, j: usize| j * nx + i;
-    let mut nodes = Vec::new();
-    for y in &ys {
-        for x in &xs {
-            nodes.push([*x, *y]);
-        }
-    }
-    let mut tris = Vec::new();
-    for j in 0..ny - 1 {
-        for i in 0..nx - 1 {
-            tris.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
-            tris.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
-        }
-    }
-    let mesh = TriMesh { nodes, tris };
-    let mat = Material::new(e, 0.3, 1000.0).unwrap();
-    let k = softgrasp_fem::assembly::assemble_stiffness_2d(&mesh, &mat, thick).unwrap();
-    let mut fixed = Vec::new();
-    let mut candidates = Vec::new();
-    for (i, p) in mesh.nodes.iter().enumerate() {
-        if p[1] <= -l + 1e-12 {
-            fixed.extend([2 * i, 2 * i + 1]);
-        }
-        if p[1] == 0.0 && p[0].abs() <= 2.0 * b_t {
-            candidates.push(i);
-        }
-    }
-    let body = softgrasp_contact::ElasticBody::<2> {
-        stiffness: k,
-        positions: mesh
-            .nodes
-            .iter()
-            .map(|p| Vector2::new(p[0], p[1]))
-            .collect(),
-        fixed_dofs: fixed,
-        load: vec![0.0; 2 * mesh.nodes.len()],
-        candidates,
-    };
-    let circle = Obstacle {
-        name: "cylinder".into(),
-        shape: Shape::Sphere {
-            center: Vector2::new(0.0, r),
-            radius: r,
-        },
-        friction: 0.0,
-        role: Role::Finger(0),
-    };
-    let mut eng = Engine::new(body.condense().unwrap(), vec![circle], Settings::default()).unwrap();
-    let mut st = eng.initial_state();
-    eng.reset_energy(&mut st);
-    let res = eng.run_stage(
-        &mut st,
-        &Stage::translate(vec![Vector2::new(0.0, -1.0)], delta),
-    );
-    assert_eq!(res.status, Status::Completed);
-    assert_invariants(&res.worst, "cylinder normal");
+    let mu = 0.3;
+    let (mut eng, mut st, worst, h0, _) = indented_cylinder(cells_per_b, true);
+    assert_invariants(&worst, "cylinder normal");
     // b from the pressure's second moment ∫x²p / ∫p = b²/4.
     let (mut p, mut m2) = (0.0, 0.0);
     for (a, c) in st.contacts.iter().enumerate() {

@@ -73,3 +73,17 @@ pub fn engine(body: ElasticBody<3>, obstacles: Vec<Obstacle<3>>) -> Engine<3> {
     )
     .expect("engine")
 }
+
+/// A frictionless rigid sphere of radius `r` touching the plane z = 0 from above at the
+/// origin (the indenter of the Hertz-type tests).
+pub fn indenter(r: f64) -> Obstacle<3> {
+    Obstacle {
+        name: "indenter".into(),
+        shape: softgrasp_contact::Shape::Sphere {
+            center: v3(0.0, 0.0, r),
+            radius: r,
+        },
+        friction: 0.0,
+        role: softgrasp_contact::Role::Finger(0),
+    }
+}
