@@ -1192,14 +1192,73 @@ impl<const D: usize> Engine<D> {
         type Eval = (Vec<f64>, Mat<f64>, f64, [f64; 2]);
         // The saddle matrix changes with θ only in the slip columns of the direction nodes.
         let a0 = self.saddle_matrix(&rows0);
+        // The D×D blocks M_{a_i, a_r} between each direction node i and each row's node r
+        // (fixed while the directions turn), with g_r folded in for the columns, and the rigid
+        // modes at the direction nodes: the Jacobian is then assembled from D-vectors only.
+        type Blk<const D: usize> = nalgebra::SMatrix<f64, D, D>;
+        let block = |a: usize, b: usize| -> Blk<D> {
+            let mut out = Blk::<D>::zeros();
+            for d in 0..D {
+                let Some(p) = dof[a][d] else { continue };
+                for e in 0..D {
+                    if let Some(q) = dof[b][e] {
+                        out[(d, e)] = minv[(p, q)];
+                    }
+                }
+            }
+            out
+        };
+        let mb: Vec<Vec<Blk<D>>> = dir_nodes
+            .iter()
+            .map(|&ai| rows0.iter().map(|rr| block(ai, rr.a)).collect())
+            .collect();
+        // gb[j][i] = M_{a_j a_i} g_i: the column of a force h at dir node j has entries gb·h.
+        let gb: Vec<Vec<SVector<f64, D>>> = mb
+            .iter()
+            .map(|bj| bj.iter().zip(&rows0).map(|(b, rr)| b * rr.g).collect())
+            .collect();
+        let nmodes = self.body.n_modes();
+        let modes = &self.body.modes;
+        let nvec: Vec<Vec<SVector<f64, D>>> = dir_nodes
+            .iter()
+            .map(|&ai| {
+                (0..nmodes)
+                    .map(|q| {
+                        let mut v = SVector::<f64, D>::zeros();
+                        for d in 0..D {
+                            if let Some(p) = dof[ai][d] {
+                                v[d] = modes[(p, q)];
+                            }
+                        }
+                        v
+                    })
+                    .collect()
+            })
+            .collect();
         let eval = |geom: &[Option<SlipGeom<D>>], x: &[f64], theta: &[f64]| -> Eval {
             let rows = mk_rows(geom);
-            let mut col = vec![0.0; n];
             let mut jac = Mat::<f64>::zeros(n + nd, n + nd);
             jac.as_mut().submatrix_mut(0, 0, n, n).copy_from(&a0);
-            for (j, &aj) in dir_nodes.iter().enumerate() {
-                self.saddle_column(&rows, aj, &rows[row_of[j]].h, &mut col);
-                jac.col_as_slice_mut(row_of[j])[..n].copy_from_slice(&col);
+            let hprime: Vec<SVector<f64, D>> = dir_nodes
+                .iter()
+                .map(|&a| {
+                    let g = geom[a].as_ref().expect("slip");
+                    let k = st.contacts[a].mode.obstacle().expect("active");
+                    perp(&g.n, &g.tau) * (-self.obstacles[k].friction)
+                })
+                .collect();
+            for (j, _) in dir_nodes.iter().enumerate() {
+                let h = rows[row_of[j]].h;
+                let hp = hprime[j];
+                let xj = x[row_of[j]];
+                for i in 0..nc {
+                    jac[(i, row_of[j])] = gb[j][i].dot(&h);
+                    jac[(i, n + j)] = xj * gb[j][i].dot(&hp);
+                }
+                for q in 0..nmodes {
+                    jac[(nc + q, row_of[j])] = nvec[j][q].dot(&h);
+                    jac[(nc + q, n + j)] = xj * nvec[j][q].dot(&hp);
+                }
             }
             let (b, ul) = self.saddle_rhs(st, &rows, &main_rhs(&rows));
             // r = A x − b column by column (contiguous), with the size of its terms.
@@ -1219,71 +1278,28 @@ impl<const D: usize> Engine<D> {
                 }
             }
             let mut u_scale: f64 = 0.0;
-            let hprime: Vec<SVector<f64, D>> = dir_nodes
-                .iter()
-                .map(|&a| {
-                    let g = geom[a].as_ref().expect("slip");
-                    let k = st.contacts[a].mode.obstacle().expect("active");
-                    perp(&g.n, &g.tau) * (-self.obstacles[k].friction)
-                })
-                .collect();
-            for (j, &aj) in dir_nodes.iter().enumerate() {
-                self.saddle_column(&rows, aj, &hprime[j], &mut col);
-                let xj = x[row_of[j]];
-                for i in 0..n {
-                    jac[(i, n + j)] = xj * col[i];
-                }
-            }
-            // The contact forces of x scattered onto the candidate dofs: u = ul + M W + N α.
-            let m = self.body.m;
-            let mut wf = vec![0.0; m];
-            for (j, rj) in rows.iter().enumerate() {
-                for d in 0..D {
-                    if let Some(p) = dof[rj.a][d] {
-                        wf[p] += rj.h[d] * x[j];
-                    }
-                }
-            }
-            let modes = &self.body.modes;
             let mut wscale: f64 = 0.0;
             let mut ws = Vec::with_capacity(nd);
-            let mut v = vec![0.0; m];
             for (i, &ai) in dir_nodes.iter().enumerate() {
                 let g = geom[ai].as_ref().expect("slip");
                 let tp = perp(&g.n, &g.tau);
-                // v = M τ⊥ at node i (M symmetric: its columns at the node's dofs).
-                v.iter_mut().for_each(|e| *e = 0.0);
+                // u_i = ul_i + Σ_r M_{i r} h_r x_r + N_i α; the row of τ⊥ᵀ u_i in x.
                 let mut u_i = self.node_u(&ul, ai);
-                for d in 0..D {
-                    let Some(p) = dof[ai][d] else { continue };
-                    let c = minv.col_as_slice(p);
-                    u_i[d] += c.iter().zip(&wf).map(|(a, b)| a * b).sum::<f64>();
-                    if tp[d] != 0.0 {
-                        for (e, ce) in v.iter_mut().zip(c) {
-                            *e += tp[d] * ce;
-                        }
-                    }
+                for (rr, (row, blk)) in rows.iter().zip(&mb[i]).enumerate() {
+                    let v = blk * row.h;
+                    jac[(n + i, rr)] = tp.dot(&v);
+                    u_i += v * x[rr];
                 }
-                // Row of τ⊥ᵀ (u_i as a function of x): h_jᵀ (M τ⊥)_j and τ⊥ᵀ N_i.
-                for (j, rj) in rows.iter().enumerate() {
-                    jac[(n + i, j)] = rj.h.dot(&self.node_u(&v, rj.a));
-                }
-                for q in 0..self.body.n_modes() {
-                    let mut nq = SVector::<f64, D>::zeros();
-                    for d in 0..D {
-                        if let Some(p) = dof[ai][d] {
-                            nq[d] = modes[(p, q)];
-                        }
-                    }
-                    jac[(n + i, nc + q)] = tp.dot(&nq);
-                    u_i += nq * x[nc + q];
+                for q in 0..nmodes {
+                    jac[(n + i, nc + q)] = tp.dot(&nvec[i][q]);
+                    u_i += nvec[i][q] * x[nc + q];
                 }
                 let w = tangential(&(u_i - base_of[i]), &g.n);
                 wscale = wscale.max(w.norm());
                 u_scale = u_scale.max(u_i.amax()).max(base_of[i].amax());
                 ws.push(w);
-                for (j, &aj) in dir_nodes.iter().enumerate() {
-                    jac[(n + i, n + j)] = x[row_of[j]] * hprime[j].dot(&self.node_u(&v, aj));
+                for j in 0..nd {
+                    jac[(n + i, n + j)] = x[row_of[j]] * tp.dot(&(mb[i][row_of[j]] * hprime[j]));
                 }
                 jac[(n + i, n + i)] -= w.dot(&g.tau);
                 r[n + i] = w.dot(&tp);
