@@ -555,8 +555,8 @@ impl<const D: usize> Engine<D> {
         let mut out = vec![0.0; m];
         for (j, &vj) in v.iter().enumerate() {
             if vj != 0.0 {
-                for (i, o) in out.iter_mut().enumerate() {
-                    *o += self.body.minv[(i, j)] * vj;
+                for (o, mij) in out.iter_mut().zip(self.body.minv.col_as_slice(j)) {
+                    *o += mij * vj;
                 }
             }
         }
@@ -2570,13 +2570,19 @@ impl<const D: usize> Engine<D> {
                 }
             }
         }
+        // S u column by column (S is column-major).
+        let mut su = vec![0.0; m];
+        for (j, &uj) in st.u.iter().enumerate() {
+            if uj != 0.0 {
+                for (acc, sij) in su.iter_mut().zip(self.body.s.col_as_slice(j)) {
+                    *acc += sij * uj;
+                }
+            }
+        }
         let mut eq: f64 = 0.0;
         for i in 0..m {
-            let mut acc = 0.0;
-            for j in 0..m {
-                acc += self.body.s[(i, j)] * st.u[j];
-            }
-            acc -= st.lambda * self.body.fhat[i] + st.extra_factor * st.extra_load[i] + rvec[i];
+            let acc = su[i]
+                - (st.lambda * self.body.fhat[i] + st.extra_factor * st.extra_load[i] + rvec[i]);
             eq = eq.max(acc.abs());
         }
         // Resultant (floating body): Σ f and Σ x × f over all nodes of the full load and the
