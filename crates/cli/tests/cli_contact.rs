@@ -67,6 +67,19 @@ fn bad_input_exits_2() {
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
+    for turn in ["0", "-0.1", "nan"] {
+        let out = bin()
+            .args(["--quiet", "contact", "indent"])
+            .arg(format!("--max-slip-turn={turn}"))
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "--max-slip-turn {turn}");
+        assert!(
+            String::from_utf8_lossy(&out.stderr).contains("--max-slip-turn"),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("bad.json");
     std::fs::write(&p, "{\"dimension\": \"3d\", \"body\": 1}").unwrap();
