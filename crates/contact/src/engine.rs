@@ -1744,7 +1744,22 @@ impl<const D: usize> Engine<D> {
                 match act {
                     Act::Activate(k) => {
                         let du = self.node_u(&rates.u, a);
-                        self.activate(st, a, k, Some(du - self.vel(stage, k)));
+                        let rel = du - self.vel(stage, k);
+                        self.activate(st, a, k, Some(rel));
+                        // A node released in this search that approaches again when free:
+                        // sticking pulls it off, so it touches slipping (fresh, zero force,
+                        // direction of its free relative motion) instead.
+                        if released.contains(&a) && self.obstacles[k].friction > 0.0 {
+                            let n = self.active_normal(st, a, k);
+                            let w = tangential(&rel, &n);
+                            let c = &mut st.contacts[a];
+                            c.mode = Mode::Slip { obstacle: k };
+                            c.slip_dir = if w.norm() > 0.0 {
+                                w.normalize()
+                            } else {
+                                SVector::zeros()
+                            };
+                        }
                         events.push(self.event(st, EventKind::A, a, k));
                     }
                     Act::Release => {

@@ -7,10 +7,14 @@ use softgrasp_contact::{scenario, Obstacle, Role, Shape, Stage, Status};
 use softgrasp_fem::Material;
 
 fn pickup_problem(depth: f64) -> ContactProblem<3> {
+    pickup_problem_with(depth, 0.8, Material::new(2e4, 0.3, 1000.0).unwrap())
+}
+
+/// The pickup block with friction μ on the fingertips and the table, of the given material.
+fn pickup_problem_with(depth: f64, mu: f64, material: Material) -> ContactProblem<3> {
     let xs: Vec<f64> = (0..=6).map(|i| 0.005 * i as f64).collect();
     let yz: Vec<f64> = (0..=8).map(|i| 0.0025 * i as f64).collect();
     let mesh = box_tets(&xs, &yz, &yz);
-    let material = Material::new(2e4, 0.3, 1000.0).unwrap();
     let mut candidates = Vec::new();
     for (i, p) in mesh.nodes.iter().enumerate() {
         let side = (p[0] == 0.0 || p[0] == 0.03)
@@ -26,7 +30,7 @@ fn pickup_problem(depth: f64) -> ContactProblem<3> {
             center: v3(cx, 0.01, 0.01),
             radius: r,
         },
-        friction: 0.8,
+        friction: mu,
         role: Role::Finger(f),
     };
     let table = Obstacle {
@@ -35,7 +39,7 @@ fn pickup_problem(depth: f64) -> ContactProblem<3> {
             point: v3(0.0, 0.0, 0.0),
             normal: v3(0.0, 0.0, 1.0),
         },
-        friction: 0.8,
+        friction: mu,
         role: Role::Table,
     };
     let z = v3(0.0, 0.0, 0.0);
@@ -130,6 +134,35 @@ fn settle_squeeze_lift_test_and_lift() {
     );
     let inv = eng.invariants(&st);
     assert!(inv.dissipation >= 0.0);
+}
+
+/// Settling and a 2 mm squeeze at high friction (μ = 1 and 1.5) complete with all invariants.
+/// Table nodes near the fingertips lift off and touch down again; a node that approaches the
+/// table when free but is pulled off it when sticking used to make the mode search cycle
+/// (activate ↔ release, `ModeSearchFailed`): it now touches down slipping.
+#[test]
+fn high_friction_squeeze_completes() {
+    for mu in [1.0, 1.5] {
+        // The benchmark object's material (docs/benchmarks/contact.md).
+        let prob = pickup_problem_with(0.003, mu, Material::new(1e5, 0.4, 1000.0).unwrap());
+        let eng = prob.engine().unwrap();
+        let mut st = eng.initial_state();
+        eng.reset_energy(&mut st);
+        let r = scenario::settle(&eng, &mut st, 1.0);
+        assert_eq!(r.status, Status::Completed, "μ = {mu}: settle");
+        for step in 0..8 {
+            let r = scenario::translate(
+                &eng,
+                &mut st,
+                &[(0, v3(1.0, 0.0, 0.0)), (1, v3(-1.0, 0.0, 0.0))],
+                0.00025,
+            );
+            assert_eq!(r.status, Status::Completed, "μ = {mu}, squeeze step {step}");
+            assert_invariants(&r.worst, "high-friction squeeze");
+        }
+        let sets = eng.contact_sets(&st);
+        assert!(!sets.finger_i.is_empty() && !sets.finger_j.is_empty());
+    }
 }
 
 /// A small frictional sphere indentation of a pinned block (then a tangential pull).
