@@ -8,7 +8,8 @@
 //!   K_ff + one solve (gravity) of the same mesh.
 //! * `object`: a 2304-tet block (30 × 20 × 20 mm, the thesis's object size), floating,
 //!   settled on the table under gravity and squeezed by two spherical fingertips (R = 10 mm),
-//!   μ = 0.3 everywhere (env `OBJECT_MU` to change).
+//!   μ = 0.3 everywhere (env `OBJECT_MU` to change; `FINGER_R` and `SQUEEZE_STEP`, in m,
+//!   change the fingertip radius (0.01) and the squeeze step (0.00025) for probing).
 //!
 //! Each run is cut into sub-stages; after each one a progress line is printed, and the run
 //! stops once `BUDGET` seconds (env `BUDGET_S`, default 100) of run time are spent, reporting
@@ -257,7 +258,15 @@ fn object() {
         load,
         candidates: cand.clone(),
     };
-    let rf = 0.01;
+    // Probing knobs (defaults: the documented benchmark): fingertip radius and squeeze step.
+    let env_f = |k: &str, d: f64| -> f64 {
+        std::env::var(k)
+            .ok()
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(d)
+    };
+    let rf = env_f("FINGER_R", 0.01);
+    let step = env_f("SQUEEZE_STEP", 0.00025);
     let finger = |name: &str, cx: f64, f: usize| Obstacle {
         name: name.into(),
         shape: Shape::Sphere {
@@ -325,7 +334,7 @@ fn object() {
                     (0, Vector3::new(1.0, 0.0, 0.0)),
                     (1, Vector3::new(-1.0, 0.0, 0.0)),
                 ],
-                0.00025,
+                step,
             );
             t.add(&r, ts.elapsed().as_secs_f64());
             let sets = eng.contact_sets(&st);
