@@ -1,9 +1,6 @@
 //! `softgrasp contact`: indentation summary/JSON, dump → replay gives the same events, bad input exits 2.
-use std::process::Command;
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_softgrasp"))
-}
+mod support;
+use support::*;
 
 #[test]
 fn indent_dump_and_replay_agree() {
@@ -23,11 +20,7 @@ fn indent_dump_and_replay_agree() {
         .arg(&p)
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_ok(&out);
     let out = bin()
         .args(["--quiet", "contact", "replay"])
         .arg(&p)
@@ -35,11 +28,7 @@ fn indent_dump_and_replay_agree() {
         .arg(&r2)
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_ok(&out);
     let a: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&r1).unwrap()).unwrap();
     let b: serde_json::Value =

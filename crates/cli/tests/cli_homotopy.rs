@@ -1,9 +1,6 @@
 //! CLI tests of `softgrasp homotopy`.
-use std::process::Command;
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_softgrasp"))
-}
+mod support;
+use support::*;
 
 #[test]
 fn circle_and_line_real_solutions_and_json() {
@@ -14,11 +11,7 @@ fn circle_and_line_real_solutions_and_json() {
         .arg(&json)
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_ok(&out);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(stdout.contains("real 2"), "{stdout}");
     assert!(stdout.contains("0.70710678118654"), "{stdout}");
@@ -69,11 +62,7 @@ fn file_input_vars_and_options() {
         .arg(&json)
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_ok(&out);
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     assert_eq!(v["results"]["vars"][0], "x");

@@ -1,21 +1,15 @@
 //! `softgrasp mesh` end to end: JSON fields, files written and read back, bad input → exit 2.
+mod support;
+use support::*;
 
-use std::process::Command;
 
 fn run(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_softgrasp"))
-        .args(args)
-        .output()
-        .expect("run softgrasp");
+    let out = bin().args(args).output().expect("run softgrasp");
     (
         out.status.code().unwrap_or(-1),
         String::from_utf8_lossy(&out.stdout).into_owned(),
         String::from_utf8_lossy(&out.stderr).into_owned(),
     )
-}
-
-fn json(path: &std::path::Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
 
 #[test]

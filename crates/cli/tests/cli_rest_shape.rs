@@ -1,11 +1,8 @@
 //! `softgrasp rest-shape` end to end: exit codes, JSON fields, output files, experiments.
+mod support;
+use support::*;
 
 use std::path::Path;
-use std::process::Command;
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_softgrasp"))
-}
 
 /// A legacy-VTK block [0,0.05]×[0,0.04]×[0,0.03] of 3×3×3 cells, six tets per cell.
 fn write_block(path: &Path) {
@@ -56,10 +53,6 @@ fn write_block(path: &Path) {
         s += "10\n";
     }
     std::fs::write(path, s).unwrap();
-}
-
-fn json(path: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
 
 #[test]
@@ -203,11 +196,7 @@ fn ball_experiment_shows_r1_diverging_and_newton_converging() {
         .arg(&j)
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_ok(&out);
     let v = json(&j);
     let runs = v["results"]["runs"].as_array().unwrap();
     let status: Vec<&str> = runs.iter().map(|r| r["status"].as_str().unwrap()).collect();

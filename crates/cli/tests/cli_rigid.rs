@@ -1,23 +1,12 @@
 //! `softgrasp grasp2d` / `grasp3d` end to end: the built-in examples against the thesis and
 //! hand calculations, exit codes, error messages, determinism and output files.
+mod support;
+use support::*;
 
-use std::path::Path;
-use std::process::{Command, Output};
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_softgrasp"))
-}
+use std::process::Output;
 
 fn run(args: &[&str]) -> Output {
     bin().args(args).output().expect("runs")
-}
-
-fn json(path: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
-}
-
-fn f(v: &serde_json::Value) -> f64 {
-    v.as_f64().unwrap_or_else(|| panic!("not a number: {v}"))
 }
 
 #[test]
@@ -34,11 +23,7 @@ fn disc_example_json_reproduces_thesis_values() {
         "--plot",
         svg.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_ok(&out);
     let v = json(&j);
     assert_eq!(v["command"], "grasp2d");
     let r = &v["results"];
@@ -187,11 +172,7 @@ fn tripod_example_matches_hand_calculation() {
         "--json",
         j.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_ok(&out);
     let r = &json(&j)["results"];
     assert_eq!(r["status"], "optimal");
     assert!((f(&r["objective"]) - 0.2 * 9.8 / 1.5).abs() < 1e-7);

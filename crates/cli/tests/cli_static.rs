@@ -1,6 +1,8 @@
 //! `softgrasp static` end to end: the built binary on meshes written here, results checked
 //! against physics (the supports carry the weight, Clapeyron's theorem, column bounds), and bad
 //! inputs exiting 2 with a message naming the problem.
+mod support;
+use support::*;
 
 use softgrasp::mesh::generate::{tensor_box, uniform_ticks};
 use softgrasp::mesh::TetMesh;
@@ -21,18 +23,7 @@ fn write_box(dir: &Path, l: [f64; 3], n: [usize; 3]) -> (PathBuf, TetMesh) {
 }
 
 fn run(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_softgrasp"))
-        .args(args)
-        .output()
-        .expect("run softgrasp")
-}
-
-fn json(path: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
-}
-
-fn f(v: &serde_json::Value) -> f64 {
-    v.as_f64().unwrap_or_else(|| panic!("not a number: {v}"))
+    bin().args(args).output().expect("run softgrasp")
 }
 
 /// Column 0.1 × 0.1 × 0.2 m, base fixed (the default support), under its own weight.
