@@ -2,7 +2,6 @@
 mod support;
 use support::*;
 
-
 fn run(args: &[&str]) -> (i32, String, String) {
     let out = bin().args(args).output().expect("run softgrasp");
     (
