@@ -22,6 +22,9 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Pick up a soft object with two fingertips: rest it on the table, settle, squeeze with
+    /// lift tests, lift (thesis Algorithms 1–2).
+    Pickup(cmd::pickup::Args),
     /// Generate a mesh (primitive, preset object or surface file) or read one; report counts,
     /// volume, bounding box and element quality.
     Mesh(cmd::mesh::Args),
@@ -43,6 +46,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let ctx = common::Ctx { quiet: cli.quiet };
     let result = match cli.command {
+        Command::Pickup(a) => cmd::pickup::run(a, &ctx),
         Command::Mesh(a) => cmd::mesh::run(a, &ctx),
         Command::Static(a) => cmd::static_solve::run(a, &ctx),
         Command::RestShape(a) => cmd::rest_shape::run(a, &ctx),

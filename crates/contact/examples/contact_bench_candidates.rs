@@ -18,9 +18,7 @@
 //! `cargo run --release -p softgrasp-contact --example contact_bench_candidates -- block 484 0`
 use nalgebra::Vector3;
 use softgrasp_contact::block::{box_tets, graded};
-use softgrasp_contact::{
-    scenario, ElasticBody, Engine, Obstacle, Role, Settings, Shape, Stage, StageResult,
-};
+use softgrasp_contact::{ElasticBody, Engine, Obstacle, Role, Settings, Shape, Stage, StageResult};
 use softgrasp_fem::solve::{FixedDofs, ReducedSystem};
 use softgrasp_fem::Material;
 use std::io::Write;
@@ -306,7 +304,7 @@ fn object() {
     );
     let mut t = Tally::default();
     let ts = Instant::now();
-    let r = scenario::settle(&eng, &mut st, 1.0);
+    let r = eng.run_stage(&mut st, &Stage::load(1.0));
     t.add(&r, ts.elapsed().as_secs_f64());
     let mut status = if r.status.completed() {
         "completed".to_string()
@@ -327,14 +325,16 @@ fn object() {
                 break;
             }
             let ts = Instant::now();
-            let r = scenario::translate(
-                &eng,
+            let r = eng.run_stage(
                 &mut st,
-                &[
-                    (0, Vector3::new(1.0, 0.0, 0.0)),
-                    (1, Vector3::new(-1.0, 0.0, 0.0)),
-                ],
-                step,
+                &Stage::translate(
+                    vec![
+                        Vector3::new(1.0, 0.0, 0.0),
+                        Vector3::new(-1.0, 0.0, 0.0),
+                        Vector3::zeros(),
+                    ],
+                    step,
+                ),
             );
             t.add(&r, ts.elapsed().as_secs_f64());
             let sets = eng.contact_sets(&st);

@@ -336,6 +336,31 @@ pub struct Invariants {
     pub strain_energy: f64,
 }
 
+impl Invariants {
+    /// Checks the SPEC §7 tolerances: equilibrium, resultant and cone ≤ 1e-9 (relative),
+    /// penetration ≤ 1e-9 m, energy balance ≤ 1e-6 (relative); the error lists the violations.
+    pub fn within_spec(&self) -> Result<(), String> {
+        let mut bad = Vec::new();
+        let checks = [
+            ("equilibrium", self.equilibrium, 1e-9),
+            ("resultant", self.resultant, 1e-9),
+            ("cone", self.cone, 1e-9),
+            ("penetration (m)", self.penetration, 1e-9),
+            ("energy balance", self.energy, 1e-6),
+        ];
+        for (name, v, tol) in checks {
+            if !(v <= tol) {
+                bad.push(format!("{name} {v:e} > {tol:e}"));
+            }
+        }
+        if bad.is_empty() {
+            Ok(())
+        } else {
+            Err(bad.join(", "))
+        }
+    }
+}
+
 /// Result of running a stage.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StageResult<const D: usize> {
@@ -587,6 +612,108 @@ impl<const D: usize> Engine<D> {
             strain_energy_start: self.strain_energy(st),
             ..Energy::default()
         };
+    }
+
+    /// Moves obstacle `k`, which must touch no candidate, to `offset` from its reference
+    /// position: a jump through free space (no work, no event). Refused when a contact is on
+    /// `k` or a candidate would be inside it at the new place.
+    pub fn set_offset(
+        &self,
+        st: &mut State<D>,
+        k: usize,
+        offset: SVector<f64, D>,
+    ) -> Result<(), ContactError> {
+        if st.contacts.iter().any(|c| c.mode.obstacle() == Some(k)) {
+            return Err(ContactError::InvalidInput {
+                reason: format!(
+                    "obstacle '{}' carries contacts: it can only be moved by a stage",
+                    self.obstacles[k].name
+                ),
+            });
+        }
+        for a in 0..st.contacts.len() {
+            let x = self.position(st, a);
+            if let Some(g) = self.obstacles[k].gap(&x, &offset) {
+                if g < 0.0 {
+                    return Err(ContactError::InvalidInput {
+                        reason: format!(
+                            "obstacle '{}' moved to offset {:?} would contain node {} (gap {g:.3e} m)",
+                            self.obstacles[k].name,
+                            offset.as_slice(),
+                            self.body.nodes[a]
+                        ),
+                    });
+                }
+            }
+        }
+        st.offsets[k] = offset;
+        Ok(())
+    }
+
+    /// Takes obstacle `k` out of the problem (`enabled = false`: its contacts are released,
+    /// which is only allowed when it carries no force) or back in (refused when a candidate is
+    /// inside it).
+    pub fn set_enabled(
+        &self,
+        st: &mut State<D>,
+        k: usize,
+        enabled: bool,
+    ) -> Result<(), ContactError> {
+        if !enabled {
+            if st.contacts.iter().any(|c| c.mode.obstacle() == Some(k)) {
+                return Err(ContactError::InvalidInput {
+                    reason: format!(
+                        "obstacle '{}' carries contacts: transfer them to a load first",
+                        self.obstacles[k].name
+                    ),
+                });
+            }
+        } else {
+            let off = st.offsets[k];
+            for a in 0..st.contacts.len() {
+                let x = self.position(st, a);
+                if let Some(g) = self.obstacles[k].gap(&x, &off) {
+                    if g < 0.0 {
+                        return Err(ContactError::InvalidInput {
+                            reason: format!(
+                                "enabling obstacle '{}': node {} is inside it (gap {g:.3e} m)",
+                                self.obstacles[k].name, self.body.nodes[a]
+                            ),
+                        });
+                    }
+                }
+            }
+        }
+        st.enabled[k] = enabled;
+        Ok(())
+    }
+
+    /// Replaces the contact forces of obstacle `k` by an equal extra load at the same
+    /// candidate dofs (no jump in the state: equilibrium holds as before), releases those
+    /// contacts and disables `k`. The previous extra load `β e` is folded in and β set to 1,
+    /// so a stage with `extra_rate = −1` over length 1 ramps the transferred support to zero.
+    pub fn transfer_to_load(&self, st: &mut State<D>, k: usize) {
+        let mut extra = vec![0.0; self.body.m];
+        for (a, c) in st.contacts.iter_mut().enumerate() {
+            if c.mode.obstacle() == Some(k) {
+                for d in 0..D {
+                    if let Some(p) = self.body.dof[a][d] {
+                        extra[p] += c.force[d];
+                    }
+                }
+                c.mode = Mode::Free;
+                c.force = SVector::zeros();
+                c.slip_dir = SVector::zeros();
+            }
+        }
+        if k < st.enabled.len() {
+            st.enabled[k] = false;
+        }
+        for (p, e) in extra.iter_mut().enumerate() {
+            *e += st.extra_factor * st.extra_load[p];
+        }
+        self.set_extra_load(st, extra);
+        st.extra_factor = 1.0;
     }
 
     /// Replaces the extra load (condensed, at candidate dofs) keeping the factor β.

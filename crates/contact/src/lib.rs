@@ -9,8 +9,9 @@
 //!
 //! Entry points: [`condense::ElasticBody`] → [`condense::Condensed`] → [`engine::Engine`],
 //! driven by [`engine::Stage`]s; [`problem::ContactProblem`] is the serializable form
-//! (dump / replay) that builds all of it from a mesh; [`scenario`] has the drivers that the
-//! pickup scenario uses (settle, squeeze, lift test).
+//! (dump / replay) that builds all of it from a mesh and runs a script of
+//! [`problem::Step`]s (stages, obstacle moves, support transfers) — the pickup drivers of
+//! `softgrasp_grasp` are such scripts.
 //!
 //! Units: SI (m, N, Pa, J). Gap ≥ 0 outside an obstacle; contact normals point into the body.
 #![warn(missing_docs)]
@@ -28,7 +29,6 @@ pub mod condense;
 pub mod engine;
 pub mod obstacle;
 pub mod problem;
-pub mod scenario;
 
 pub use condense::{Condensed, ElasticBody};
 pub use engine::{
@@ -38,8 +38,7 @@ pub use engine::{
 /// Re-export: the vector types of the public API.
 pub use nalgebra;
 pub use obstacle::{Obstacle, Role, Shape};
-pub use problem::{AnyProblem, BodySpec, ContactProblem, RunResult, Step};
-pub use scenario::LiftTest;
+pub use problem::{apply_step, AnyProblem, BodySpec, ContactProblem, RunResult, Step};
 
 /// Errors of the contact layer (bad input or a breakdown; physical outcomes are a `Status`).
 #[derive(Debug, thiserror::Error)]

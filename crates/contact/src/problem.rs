@@ -62,6 +62,90 @@ pub enum Step<const D: usize> {
         /// New μ ≥ 0.
         friction: f64,
     },
+    /// Move an obstacle that touches nothing to a new offset from its reference position
+    /// (m; e.g. place a fingertip just clear of the settled body). Refused when the obstacle
+    /// carries a contact, or would penetrate a candidate at the new place.
+    SetOffset {
+        /// Obstacle index.
+        obstacle: usize,
+        /// New offset (m), `D` numbers.
+        offset: Vec<f64>,
+    },
+    /// Take an obstacle out of the problem or back in (see [`Engine::set_enabled`]).
+    SetEnabled {
+        /// Obstacle index.
+        obstacle: usize,
+        /// Whether it takes part.
+        enabled: bool,
+    },
+    /// Replace the contact forces of an obstacle by an equal extra load and disable it
+    /// (see [`Engine::transfer_to_load`]); a following stage with `extra_rate = −1` ramps
+    /// that load to zero (e.g. removes a table's support gradually).
+    TransferToLoad {
+        /// Obstacle index.
+        obstacle: usize,
+    },
+}
+
+/// Applies one scripted step to `st`: runs a stage (returning its result) or changes the
+/// engine or state as the step says. Every way a problem is driven goes through here, so a
+/// dumped script replays exactly what a driver did.
+pub fn apply_step<const D: usize>(
+    eng: &mut Engine<D>,
+    st: &mut State<D>,
+    step: &Step<D>,
+) -> Result<Option<crate::StageResult<D>>, ContactError> {
+    let bad_obstacle = |k: usize, n: usize| ContactError::InvalidInput {
+        reason: format!("step names obstacle {k}, the problem has {n}"),
+    };
+    match step {
+        Step::SetFriction { obstacle, friction } => {
+            eng.set_friction(*obstacle, *friction, st)?;
+        }
+        Step::SetOffset { obstacle, offset } => {
+            if *obstacle >= eng.obstacles.len() {
+                return Err(bad_obstacle(*obstacle, eng.obstacles.len()));
+            }
+            if offset.len() != D || offset.iter().any(|x| !x.is_finite()) {
+                return Err(ContactError::InvalidInput {
+                    reason: format!(
+                        "set_offset of obstacle {obstacle}: {} coordinates (must be {D} finite numbers)",
+                        offset.len()
+                    ),
+                });
+            }
+            eng.set_offset(
+                st,
+                *obstacle,
+                SVector::<f64, D>::from_iterator(offset.iter().copied()),
+            )?;
+        }
+        Step::SetEnabled { obstacle, enabled } => {
+            if *obstacle >= eng.obstacles.len() {
+                return Err(bad_obstacle(*obstacle, eng.obstacles.len()));
+            }
+            eng.set_enabled(st, *obstacle, *enabled)?;
+        }
+        Step::TransferToLoad { obstacle } => {
+            if *obstacle >= eng.obstacles.len() {
+                return Err(bad_obstacle(*obstacle, eng.obstacles.len()));
+            }
+            eng.transfer_to_load(st, *obstacle);
+        }
+        Step::Run(stage) => {
+            if stage.velocity.len() > eng.obstacles.len() {
+                return Err(ContactError::InvalidInput {
+                    reason: format!(
+                        "stage has {} obstacle velocities for {} obstacles",
+                        stage.velocity.len(),
+                        eng.obstacles.len()
+                    ),
+                });
+            }
+            return Ok(Some(eng.run_stage(st, stage)));
+        }
+    }
+    Ok(None)
 }
 
 /// A complete contact problem in `D` dimensions.
@@ -234,34 +318,19 @@ impl<const D: usize> ContactProblem<D> {
         let mut history = Vec::new();
         let mut worst = eng.invariants(&st);
         for step in &self.steps {
-            match step {
-                Step::SetFriction { obstacle, friction } => {
-                    eng.set_friction(*obstacle, *friction, &mut st)?;
-                }
-                Step::Run(stage) => {
-                    if stage.velocity.len() > eng.obstacles.len() {
-                        return Err(ContactError::InvalidInput {
-                            reason: format!(
-                                "stage has {} obstacle velocities for {} obstacles",
-                                stage.velocity.len(),
-                                eng.obstacles.len()
-                            ),
-                        });
-                    }
-                    let r = eng.run_stage(&mut st, stage);
-                    worst = crate::engine::worst_of(worst, r.worst);
-                    stages.push(StageSummary {
-                        status: r.status,
-                        events: r.events.len(),
-                        segments: r.segments,
-                        solves: r.solves,
-                        worst: r.worst,
-                    });
-                    events.extend(r.events);
-                    history.extend(r.states);
-                    if !r.status.completed() {
-                        break;
-                    }
+            if let Some(r) = apply_step(&mut eng, &mut st, step)? {
+                worst = crate::engine::worst_of(worst, r.worst);
+                stages.push(StageSummary {
+                    status: r.status,
+                    events: r.events.len(),
+                    segments: r.segments,
+                    solves: r.solves,
+                    worst: r.worst,
+                });
+                events.extend(r.events);
+                history.extend(r.states);
+                if !r.status.completed() {
+                    break;
                 }
             }
         }

@@ -1,3 +1,51 @@
-//! softgrasp-grasp (see Cargo.toml description).
+//! Grasping scenarios (SPEC §9): the Table 2.1 objects, one body builder (preset or file +
+//! material overrides), the resting pose of a rigid object on a table, the pickup drivers and
+//! the pickup itself (thesis Algorithms 1 and 2).
+//!
+//! Units: SI (m, N, Pa, J). The table is the plane z = 0, gravity −9.8 m/s² along z (SPEC §1).
 #![warn(missing_docs)]
+#![allow(clippy::needless_range_loop, clippy::too_many_arguments)]
+
+pub mod body;
+pub mod drivers;
 pub mod objects;
+pub mod pickup;
+pub mod rest;
+
+pub use body::{Body, BodySpec};
+pub use pickup::{PickupResult, PickupSettings, PickupSetup};
+
+/// Errors of the scenario layer: bad input, or a failure below it. Physical outcomes (not
+/// liftable, no force closure, …) are results, never errors.
+#[derive(Debug, thiserror::Error)]
+pub enum GraspError {
+    /// Invalid input, naming the key, flag or item.
+    #[error("{reason}")]
+    Input {
+        /// What is wrong.
+        reason: String,
+    },
+    /// Reading, meshing or validating the mesh failed.
+    #[error(transparent)]
+    Mesh(#[from] softgrasp_mesh::MeshError),
+    /// The FEM layer refused the input.
+    #[error(transparent)]
+    Fem(#[from] softgrasp_fem::FemError),
+    /// The contact layer refused the input.
+    #[error(transparent)]
+    Contact(#[from] softgrasp_contact::ContactError),
+    /// The rigid-grasp layer refused the input.
+    #[error(transparent)]
+    Rigid(#[from] softgrasp_rigid::RigidError),
+    /// An unknown preset.
+    #[error(transparent)]
+    Object(#[from] objects::UnknownObject),
+}
+
+impl GraspError {
+    pub(crate) fn input(reason: impl Into<String>) -> Self {
+        GraspError::Input {
+            reason: reason.into(),
+        }
+    }
+}

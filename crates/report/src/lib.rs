@@ -10,6 +10,7 @@ pub mod diagram;
 mod finite;
 mod json;
 pub mod plot;
+pub mod render;
 
 pub use atomic::{write_atomic, write_atomic_with};
 pub use finite::{check_finite, NonFinite};

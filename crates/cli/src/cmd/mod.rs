@@ -2,6 +2,7 @@
 pub mod contact;
 pub mod homotopy;
 pub mod mesh;
+pub mod pickup;
 pub mod rest_shape;
 pub mod rigid;
 pub mod static_solve;

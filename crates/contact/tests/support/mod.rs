@@ -50,19 +50,9 @@ pub fn v3(x: f64, y: f64, z: f64) -> SVector<f64, 3> {
 
 /// Asserts the SPEC §7 invariants on a stage's worst values.
 pub fn assert_invariants(w: &Invariants, what: &str) {
-    assert!(
-        w.equilibrium <= 1e-9,
-        "{what}: equilibrium residual {:e}",
-        w.equilibrium
-    );
-    assert!(w.resultant <= 1e-9, "{what}: resultant {:e}", w.resultant);
-    assert!(w.cone <= 1e-9, "{what}: cone violation {:e}", w.cone);
-    assert!(
-        w.penetration <= 1e-9,
-        "{what}: penetration {:e} m",
-        w.penetration
-    );
-    assert!(w.energy <= 1e-6, "{what}: energy balance {:e}", w.energy);
+    if let Err(e) = w.within_spec() {
+        panic!("{what}: {e}");
+    }
 }
 
 pub fn engine(body: ElasticBody<3>, obstacles: Vec<Obstacle<3>>) -> Engine<3> {

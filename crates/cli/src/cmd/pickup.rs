@@ -1,0 +1,561 @@
+//! `softgrasp pickup`: pick up a soft object with two hemispherical fingertips (SPEC §9,
+//! thesis Algorithms 1–2). Parses flags or a TOML scenario, calls `grasp::pickup::run`,
+//! prints a summary and writes the JSON, the `.vtu` series, plots and a picture of the grasp.
+//! See docs/commands/pickup.md.
+use crate::common::{outcome, write_json, Ctx};
+use anyhow::Context;
+use softgrasp::grasp::pickup::{self, PickupResult, PickupSettings, PickupSetup};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+/// Arguments of `softgrasp pickup`. Every flag overrides the scenario file's value; without
+/// either, the default of `PickupSettings` applies (given in brackets).
+#[derive(clap::Args, Debug, Clone)]
+pub struct Args {
+    /// TOML scenario file (keys of `PickupSettings`, see docs/commands/pickup.md).
+    #[arg(long)]
+    pub scenario: Option<PathBuf>,
+    /// Print a commented example scenario and exit.
+    #[arg(long)]
+    pub print_example: bool,
+    /// Built-in object: tomato, orange, steamed-bun, football [tomato].
+    #[arg(long)]
+    pub object: Option<String>,
+    /// Mesh file (.msh, .vtk, .vtu, .mesh, .node) or closed surface (.stl, .obj, .ply).
+    #[arg(long, short = 'm')]
+    pub mesh: Option<PathBuf>,
+    /// Edge length of a generated mesh, m [the preset's].
+    #[arg(long, allow_negative_numbers = true)]
+    pub edge: Option<f64>,
+    /// Young's modulus E, Pa [the preset's; 2.5e5 for a file].
+    #[arg(long, allow_negative_numbers = true)]
+    pub young: Option<f64>,
+    /// Poisson's ratio ν [the preset's; 0.3 for a file].
+    #[arg(long, allow_negative_numbers = true)]
+    pub poisson: Option<f64>,
+    /// Density ρ, kg/m³ [the preset's; 1000 for a file].
+    #[arg(long, allow_negative_numbers = true, conflicts_with = "weight")]
+    pub density: Option<f64>,
+    /// Total weight, N (sets the density) [from the density].
+    #[arg(long, allow_negative_numbers = true)]
+    pub weight: Option<f64>,
+    /// Friction coefficient of finger and table contacts [the preset's μ; 0.5 for a file].
+    #[arg(long, allow_negative_numbers = true)]
+    pub mu: Option<f64>,
+    /// Object–finger friction μ_F [--mu].
+    #[arg(long, allow_negative_numbers = true)]
+    pub mu_finger: Option<f64>,
+    /// Object–table friction μ_p [--mu].
+    #[arg(long, allow_negative_numbers = true)]
+    pub mu_table: Option<f64>,
+    /// Fingertip radius R, m [0.01].
+    #[arg(long, allow_negative_numbers = true)]
+    pub radius: Option<f64>,
+    /// Height of the grip axis above the table, m [the settled centre of mass].
+    #[arg(long, allow_negative_numbers = true)]
+    pub height: Option<f64>,
+    /// Azimuth of the grip axis, degrees from +x [0].
+    #[arg(long, allow_negative_numbers = true)]
+    pub axis: Option<f64>,
+    /// Downward tilt of the squeeze directions, degrees [10].
+    #[arg(long, allow_negative_numbers = true)]
+    pub tilt: Option<f64>,
+    /// Squeeze step per finger, m [5e-4].
+    #[arg(long, allow_negative_numbers = true)]
+    pub step: Option<f64>,
+    /// Largest finger travel, m [0.35 × the object's half-width along the axis].
+    #[arg(long, allow_negative_numbers = true)]
+    pub max_depth: Option<f64>,
+    /// Largest principal strain before the squeeze stops [0.2].
+    #[arg(long, allow_negative_numbers = true)]
+    pub max_strain: Option<f64>,
+    /// Lift height after a passed lift test, m [0.005].
+    #[arg(long, allow_negative_numbers = true)]
+    pub lift_height: Option<f64>,
+    /// Resting facet by stability rank, 0 = most stable [keep a resting body, else 0].
+    #[arg(long)]
+    pub rest_facet: Option<usize>,
+    /// Rest on the stable facet whose outward normal is nearest to this direction "x,y,z".
+    #[arg(
+        long,
+        value_delimiter = ',',
+        num_args = 3,
+        allow_negative_numbers = true
+    )]
+    pub orientation: Option<Vec<f64>>,
+    /// Write the JSON result here.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// Output folder: .vtu + .pvd series, PNG + SVG plots, a picture of the grasp.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Write the replayable contact problem here (`softgrasp contact replay FILE`): the
+    /// failing stage on a breakdown, else the whole pickup.
+    #[arg(long)]
+    pub dump: Option<PathBuf>,
+}
+
+/// The built-in example scenario (printed by `--print-example`).
+pub const EXAMPLE: &str = r#"# softgrasp pickup scenario: every key is optional (defaults in brackets).
+[body]
+object = "orange"          # tomato | orange | steamed-bun | football   [tomato]
+# mesh = "scan.stl"        # or a mesh file (exclusive with object)
+# edge = 0.008             # m, generated meshes                        [the preset's]
+# young = 1.4e5            # Pa                                          [the preset's]
+# poisson = 0.4            #                                             [the preset's]
+# weight = 1.868           # N (or density = 950, kg/m³)                 [the preset's]
+
+mu = 0.34                  # finger and table friction                   [the preset's]
+# mu_finger = 0.34         #                                             [mu]
+# mu_table = 0.5           #                                             [mu]
+radius = 0.01              # fingertip radius, m                         [0.01]
+# height = 0.036           # grip height above the table, m              [settled centre of mass]
+axis = 0.0                 # grip azimuth, degrees from +x               [0]
+tilt = 10.0                # squeeze tilt below horizontal, degrees      [10]
+step = 0.0005              # squeeze step per finger, m                  [5e-4]
+# max_depth = 0.01         # largest finger travel, m                    [0.35 × half-width]
+max_strain = 0.2           # stop when the largest principal strain passes this [0.2]
+lift_height = 0.005        # m                                           [0.005]
+# rest_facet = 0           # stability rank of the resting facet         [keep, else 0]
+
+[engine]                   # contact engine (docs/contact.md)
+max_slip_turn = 0.05       # rad                                         [0.05]
+"#;
+
+fn settings_from(a: &Args) -> anyhow::Result<PickupSettings> {
+    let mut s = match &a.scenario {
+        Some(p) => {
+            let text =
+                std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
+            PickupSettings::from_toml(&text).map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?
+        }
+        None => PickupSettings::default(),
+    };
+    if a.object.is_some() || a.mesh.is_some() {
+        s.body.object = a.object.clone();
+        s.body.mesh = a.mesh.clone();
+    }
+    macro_rules! set {
+        ($field:expr, $flag:expr) => {
+            if let Some(v) = $flag.clone() {
+                $field = v;
+            }
+        };
+    }
+    macro_rules! set_opt {
+        ($field:expr, $flag:expr) => {
+            if $flag.is_some() {
+                $field = $flag.clone();
+            }
+        };
+    }
+    set_opt!(s.body.edge, a.edge);
+    set_opt!(s.body.young, a.young);
+    set_opt!(s.body.poisson, a.poisson);
+    if a.density.is_some() {
+        s.body.density = a.density;
+        s.body.weight = None;
+    }
+    if a.weight.is_some() {
+        s.body.weight = a.weight;
+        s.body.density = None;
+    }
+    set_opt!(s.mu, a.mu);
+    set_opt!(s.mu_finger, a.mu_finger);
+    set_opt!(s.mu_table, a.mu_table);
+    set!(s.radius, a.radius);
+    set_opt!(s.height, a.height);
+    set!(s.axis, a.axis);
+    set!(s.tilt, a.tilt);
+    set!(s.step, a.step);
+    set_opt!(s.max_depth, a.max_depth);
+    set!(s.max_strain, a.max_strain);
+    set!(s.lift_height, a.lift_height);
+    if a.rest_facet.is_some() {
+        s.rest_facet = a.rest_facet;
+        s.orientation = None;
+    }
+    if let Some(o) = &a.orientation {
+        s.orientation = Some([o[0], o[1], o[2]]);
+        s.rest_facet = None;
+    }
+    s.keep_states = a.out.is_some();
+    s.validate()?;
+    Ok(s)
+}
+
+/// Runs `softgrasp pickup`.
+pub fn run(a: Args, ctx: &Ctx) -> anyhow::Result<ExitCode> {
+    if a.print_example {
+        print!("{EXAMPLE}");
+        return Ok(ExitCode::SUCCESS);
+    }
+    let settings = settings_from(&a)?;
+    let t0 = std::time::Instant::now();
+    let setup = PickupSetup::new(&settings)?;
+    let t_setup = t0.elapsed().as_secs_f64();
+    ctx.say(format!(
+        "pickup: {} — {} nodes, {} tets, {} contact candidates; weight {:.4} N, μ finger {} table {}",
+        setup.name,
+        setup.mesh.nodes.len(),
+        setup.mesh.tets.len(),
+        setup.candidates.len(),
+        setup.weight,
+        setup.mu_finger,
+        setup.mu_table
+    ));
+    let f = &setup.rest.facet;
+    ctx.say(format!(
+        "resting facet: rank {} of {} (nodes {:?}), stability margin {:.3e} m{}",
+        f.rank,
+        setup.rest.stable_facets,
+        f.triangle,
+        f.margin,
+        if setup.rest.rotated {
+            ", object rotated onto it"
+        } else {
+            ", as given"
+        }
+    ));
+    let steps = (setup.travel_cap / settings.step).ceil() as u64;
+    let pb = ctx.progress(steps, "squeeze");
+    let mut on_progress = |p: &pickup::Progress| {
+        pb.set_position(((p.depth / settings.step).round() as u64).min(steps));
+        pb.set_message(format!("{} w={:.3}N", p.stage, p.liftable));
+    };
+    let res = pickup::run(&setup, &settings, &mut on_progress)?;
+    pb.finish_and_clear();
+    let secs = t0.elapsed().as_secs_f64();
+    summarize(&res, &setup, ctx);
+    if let Some(dir) = &a.out {
+        let files = write_outputs(dir, &setup, &res)?;
+        ctx.say(format!("wrote {} files to {}", files, dir.display()));
+    }
+    if let Some(p) = &a.dump {
+        if let Some(prob) = &res.problem {
+            let any = softgrasp::contact::AnyProblem::D3(prob.clone());
+            softgrasp::report::write_atomic(p, any.to_json()?.as_bytes())
+                .with_context(|| format!("writing {}", p.display()))?;
+            ctx.say(format!("wrote the replayable problem to {}", p.display()));
+        }
+    } else if matches!(res.reason, Some(pickup::FailReason::SolverBreakdown { .. })) {
+        ctx.say("rerun with --dump FILE to keep the failing stage for `softgrasp contact replay`");
+    }
+    let env = softgrasp::report::Envelope::new("pickup", &settings, &res)
+        .with_timing("setup_s", t_setup)
+        .with_timing("time_s", secs);
+    write_json(a.json.as_deref(), env)?;
+    Ok(outcome(res.success))
+}
+
+fn summarize(res: &PickupResult, setup: &PickupSetup, ctx: &Ctx) {
+    if !setup.rigid.force_closure {
+        ctx.say(format!(
+            "FAIL no_force_closure: the first finger contacts and the table triangle are not a force closure (margin {:.3e})",
+            setup.rigid.closure_margin
+        ));
+        return;
+    }
+    for s in &res.steps {
+        let lt = s.lift_test.as_ref().map(|t| {
+            let what = match &t.outcome {
+                softgrasp::grasp::drivers::LiftOutcome::Passed => "passed".to_string(),
+                softgrasp::grasp::drivers::LiftOutcome::GrossSlip { finger } => {
+                    format!("gross slip of finger {}", finger + 1)
+                }
+                softgrasp::grasp::drivers::LiftOutcome::CannotHold { would } => {
+                    format!("cannot hold ({would:?})")
+                }
+                softgrasp::grasp::drivers::LiftOutcome::Breakdown { status } => {
+                    format!("SOLVER BREAKDOWN {status:?}")
+                }
+            };
+            format!("liftable {:.4} N — {what}", t.liftable_weight)
+        });
+        ctx.say(format!(
+            "  depth {:6.2} mm: squeeze force {:.3} / {:.3} N, contacts {}/{}/{} (finger 1/finger 2/table), {}",
+            1e3 * s.depth,
+            s.squeeze_forces[0],
+            s.squeeze_forces[1],
+            s.contacts[0],
+            s.contacts[1],
+            s.contacts[2],
+            lt.unwrap_or_else(|| "no lift test".into())
+        ));
+    }
+    match &res.reason {
+        None => ctx.say(format!(
+            "SUCCESS: lifted at squeeze depth {:.2} mm; {} + {} finger contact nodes; finger work {:.4e} J; held to {:.1e}; {:.2} s",
+            1e3 * res.squeeze_depth.unwrap_or(0.0),
+            res.contact_nodes.finger1.len(),
+            res.contact_nodes.finger2.len(),
+            res.work,
+            res.held_residual.unwrap_or(0.0),
+            res.time_s
+        )),
+        Some(r) => ctx.say(format!("FAIL {}: {}", r.name(), describe(r))),
+    }
+    ctx.say(format!(
+        "events A {} B {} C {} D {}; invariants: equilibrium {:.1e}, cone {:.1e}, penetration {:.1e} m, energy {:.1e}",
+        res.event_counts[0],
+        res.event_counts[1],
+        res.event_counts[2],
+        res.event_counts[3],
+        res.invariants.equilibrium,
+        res.invariants.cone,
+        res.invariants.penetration,
+        res.invariants.energy
+    ));
+}
+
+fn describe(r: &pickup::FailReason) -> String {
+    use pickup::FailReason::*;
+    match r {
+        NoForceClosure => "no force closure".into(),
+        DepthLimit { by } if by == "strain" => {
+            "the largest principal strain passed max_strain before a lift test passed".into()
+        }
+        DepthLimit { .. } => "the fingers reached max_depth before a lift test passed".into(),
+        Unsupported { stage, would } => format!("{stage}: the body would {would:?}"),
+        SlippedDuringLift => "the fingers lost the object during the lift".into(),
+        SolverBreakdown { stage, status } => {
+            format!("{stage}: {status:?} (a numerical failure, not a physical outcome)")
+        }
+    }
+}
+
+/// Writes the `.vtu` series, the plots and the picture; returns the number of files.
+fn write_outputs(dir: &Path, setup: &PickupSetup, res: &PickupResult) -> anyhow::Result<usize> {
+    use softgrasp::mesh::io::vtu::{write_pvd, write_vtu, Field, FieldData};
+    use softgrasp::report::plot::{LinePlot, Series};
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let mut files = 0;
+    let mut entries = Vec::new();
+    let n = setup.mesh.nodes.len();
+    for (i, s) in res.snapshots.iter().enumerate() {
+        let disp: Vec<[f64; 3]> = (0..n)
+            .map(|k| {
+                [
+                    s.displacement[3 * k],
+                    s.displacement[3 * k + 1],
+                    s.displacement[3 * k + 2],
+                ]
+            })
+            .collect();
+        let vm = element_von_mises(setup, &s.displacement);
+        let name = format!("pickup_{i:04}.vtu");
+        write_vtu(
+            &dir.join(&name),
+            &setup.mesh,
+            &[
+                Field {
+                    name: "displacement",
+                    data: FieldData::Vector(&disp),
+                },
+                Field {
+                    name: "contact_force",
+                    data: FieldData::Vector(&s.force),
+                },
+                Field {
+                    name: "mode (0 free, 1 stick, 2 slip)",
+                    data: FieldData::Scalar(&s.mode),
+                },
+            ],
+            &[Field {
+                name: "von_mises",
+                data: FieldData::Scalar(&vm),
+            }],
+        )
+        .with_context(|| format!("writing {name}"))?;
+        entries.push((i as f64, PathBuf::from(name)));
+        files += 1;
+    }
+    if !entries.is_empty() {
+        write_pvd(&dir.join("pickup.pvd"), &entries).context("writing pickup.pvd")?;
+        files += 1;
+    }
+    let mm = |d: f64| 1e3 * d;
+    let w = setup.weight;
+    let depths: Vec<f64> = res.steps.iter().map(|s| mm(s.depth)).collect();
+    let (d0, d1) = (
+        depths.first().copied().unwrap_or(0.0),
+        depths.last().copied().unwrap_or(1.0),
+    );
+    let lift = LinePlot::new(
+        &format!("{}: liftable weight", setup.name),
+        "squeeze depth per finger (mm)",
+        "liftable weight (N)",
+    )
+    .series(
+        Series::line(
+            "liftable weight",
+            res.liftable_weight
+                .iter()
+                .map(|&(d, l)| (mm(d), l))
+                .collect(),
+        )
+        .with_markers(),
+    )
+    .series(Series::line("object weight", vec![(d0, w), (d1, w)]));
+    let target = w / (2.0 * setup.mu_finger);
+    let force = LinePlot::new(
+        &format!("{}: finger squeeze force", setup.name),
+        "squeeze depth per finger (mm)",
+        "squeeze force (N)",
+    )
+    .series(
+        Series::line(
+            "finger 1",
+            res.steps
+                .iter()
+                .map(|s| (mm(s.depth), s.squeeze_forces[0]))
+                .collect(),
+        )
+        .with_markers(),
+    )
+    .series(
+        Series::line(
+            "finger 2",
+            res.steps
+                .iter()
+                .map(|s| (mm(s.depth), s.squeeze_forces[1]))
+                .collect(),
+        )
+        .with_markers(),
+    )
+    .series(Series::line(
+        "W / (2 μ_F)",
+        vec![(d0, target), (d1, target)],
+    ));
+    let counts = LinePlot::new(
+        &format!("{}: contact nodes", setup.name),
+        "squeeze depth per finger (mm)",
+        "contact nodes",
+    )
+    .series(
+        Series::line(
+            "finger 1",
+            res.steps
+                .iter()
+                .map(|s| (mm(s.depth), s.contacts[0] as f64))
+                .collect(),
+        )
+        .with_markers(),
+    )
+    .series(
+        Series::line(
+            "finger 2",
+            res.steps
+                .iter()
+                .map(|s| (mm(s.depth), s.contacts[1] as f64))
+                .collect(),
+        )
+        .with_markers(),
+    )
+    .series(
+        Series::line(
+            "table",
+            res.steps
+                .iter()
+                .map(|s| (mm(s.depth), s.contacts[2] as f64))
+                .collect(),
+        )
+        .with_markers(),
+    )
+    .series(Series::line(
+        "sliding",
+        res.steps
+            .iter()
+            .map(|s| (mm(s.depth), s.sliding as f64))
+            .collect(),
+    ));
+    for (plot, stem) in [
+        (&lift, "liftable_weight"),
+        (&force, "finger_force"),
+        (&counts, "contacts"),
+    ] {
+        for ext in ["png", "svg"] {
+            let p = dir.join(format!("{stem}.{ext}"));
+            plot.write(&p)
+                .with_context(|| format!("writing {}", p.display()))?;
+            files += 1;
+        }
+    }
+    files += write_picture(dir, setup, res)?;
+    Ok(files)
+}
+
+fn element_von_mises(setup: &PickupSetup, u: &[f64]) -> Vec<f64> {
+    let eps = softgrasp::fem::post::element_strains(&setup.mesh, u).unwrap_or_default();
+    softgrasp::fem::post::stresses_from_strains(&setup.material, &eps)
+        .iter()
+        .map(softgrasp::fem::post::von_mises)
+        .collect()
+}
+
+/// The grasp at the pass (the last squeeze snapshot): deformed surface coloured by von Mises,
+/// contact nodes by mode, fingertips drawn.
+fn write_picture(dir: &Path, setup: &PickupSetup, res: &PickupResult) -> anyhow::Result<usize> {
+    use softgrasp::report::render::{Marker, SurfaceView};
+    let Some(s) = res
+        .snapshots
+        .iter()
+        .rev()
+        .find(|s| s.label != "lifted")
+        .or(res.snapshots.last())
+    else {
+        return Ok(0);
+    };
+    let n = setup.mesh.nodes.len();
+    let x: Vec<[f64; 3]> = (0..n)
+        .map(|k| {
+            let p = setup.mesh.nodes[k];
+            [
+                p[0] + s.displacement[3 * k],
+                p[1] + s.displacement[3 * k + 1],
+                p[2] + s.displacement[3 * k + 2],
+            ]
+        })
+        .collect();
+    let vm = element_von_mises(setup, &s.displacement);
+    // per face: the von Mises stress of its tet
+    let bnd = softgrasp::mesh::boundary::boundary(&setup.mesh);
+    let faces: Vec<[[f64; 3]; 3]> = bnd
+        .faces
+        .iter()
+        .map(|f| [x[f[0]], x[f[1]], x[f[2]]])
+        .collect();
+    let values: Vec<f64> = bnd.face_tets.iter().map(|&t| vm[t]).collect();
+    let mut markers = Vec::new();
+    for k in 0..n {
+        if s.mode[k] > 0.0 {
+            markers.push(Marker {
+                position: x[k],
+                kind: if s.mode[k] > 1.5 { 1 } else { 0 },
+            });
+        }
+    }
+    let view = SurfaceView {
+        title: format!(
+            "{} at {}, depth {:.2} mm (von Mises, Pa)",
+            setup.name,
+            s.label,
+            1e3 * s.depth
+        ),
+        faces,
+        values,
+        markers,
+        marker_labels: vec!["stick".into(), "slip".into()],
+        spheres: s.finger_centers.iter().map(|&c| (c, res.radius)).collect(),
+        view_dir: [-0.55, -1.0, 0.45],
+        size: (900, 700),
+    };
+    let mut files = 0;
+    for ext in ["png", "svg"] {
+        let p = dir.join(format!("grasp.{ext}"));
+        view.write(&p)
+            .with_context(|| format!("writing {}", p.display()))?;
+        files += 1;
+    }
+    Ok(files)
+}

@@ -1,0 +1,302 @@
+//! Drivers of the pickup (thesis Algorithms 1 and 2, SPEC §9): settle on the table, squeeze,
+//! lift test (liftable weight) and lift, on the contact engine.
+//!
+//! Every driver goes through [`Run::step`], which applies one scripted
+//! [`Step`](softgrasp_contact::Step) and records it, so the script of any run — or of a lift
+//! test on a copy of it — is a [`ContactProblem`] that replays exactly (`softgrasp contact
+//! replay`). The thesis's contact sets 𝕀, 𝕁 (fingers), 𝕂 (table) and ℙ (sliding) are read
+//! off the obstacles' roles ([`softgrasp_contact::ContactSets`]).
+use nalgebra::SVector;
+use serde::{Deserialize, Serialize};
+use softgrasp_contact::problem::{apply_step, ContactProblem, Step};
+use softgrasp_contact::{
+    ContactError, Engine, Event, Invariants, Mode, Role, Stage, StageResult, State, Status, Would,
+};
+
+/// A run of the engine with its script and its accumulated events and invariants.
+pub struct Run<const D: usize> {
+    /// The engine.
+    pub eng: Engine<D>,
+    /// The current state.
+    pub st: State<D>,
+    /// Every step applied so far, in order.
+    pub script: Vec<Step<D>>,
+    /// Every event so far.
+    pub events: Vec<Event>,
+    /// Worst invariants over every accepted state.
+    pub worst: Invariants,
+    /// Homotopy fallbacks used so far (slip-angle solves Newton could not do).
+    pub homotopy_fallbacks: usize,
+}
+
+impl<const D: usize> Run<D> {
+    /// Starts from the engine's initial state (energy accumulators reset).
+    pub fn new(eng: Engine<D>) -> Self {
+        let mut st = eng.initial_state();
+        eng.reset_energy(&mut st);
+        let worst = eng.invariants(&st);
+        Run {
+            eng,
+            st,
+            script: Vec::new(),
+            events: Vec::new(),
+            worst,
+            homotopy_fallbacks: 0,
+        }
+    }
+
+    /// Applies and records one step; a stage's events and invariants are accumulated.
+    pub fn step(&mut self, step: Step<D>) -> Result<Option<StageResult<D>>, ContactError> {
+        let r = apply_step(&mut self.eng, &mut self.st, &step)?;
+        self.script.push(step);
+        if let Some(r) = &r {
+            self.events.extend(r.events.iter().cloned());
+            self.worst = softgrasp_contact::engine::worst_of(self.worst, r.worst);
+            self.homotopy_fallbacks += r.homotopy_fallbacks;
+        }
+        Ok(r)
+    }
+
+    /// Obstacle indices of the fingers, in finger order.
+    pub fn fingers(&self) -> Vec<usize> {
+        let mut f: Vec<(usize, usize)> = self
+            .eng
+            .obstacles
+            .iter()
+            .enumerate()
+            .filter_map(|(k, o)| match o.role {
+                Role::Finger(i) => Some((i, k)),
+                _ => None,
+            })
+            .collect();
+        f.sort_unstable();
+        f.into_iter().map(|(_, k)| k).collect()
+    }
+
+    /// Total force of the fingers on the body, N.
+    pub fn finger_force(&self, st: &State<D>) -> SVector<f64, D> {
+        self.fingers()
+            .iter()
+            .map(|&k| self.eng.obstacle_force(st, k))
+            .sum()
+    }
+
+    /// The problem that replays `script` from the initial state (for dumps).
+    pub fn problem(&self, base: &ContactProblem<D>, script: Vec<Step<D>>) -> ContactProblem<D> {
+        ContactProblem {
+            steps: script,
+            ..base.clone()
+        }
+    }
+}
+
+/// Σ of the reference load over all nodes (the weight vector per unit λ), N.
+pub fn total_load<const D: usize>(eng: &Engine<D>) -> SVector<f64, D> {
+    let mut w = SVector::<f64, D>::zeros();
+    for (i, v) in eng.body.load.iter().enumerate() {
+        w[i % D] += v;
+    }
+    w
+}
+
+/// Algorithm 1: ramps the gravity load factor from the current λ to 1 with the obstacles at
+/// rest; table contacts are established (A), slide (C/D) or open (B) as the events dictate.
+pub fn settle<const D: usize>(run: &mut Run<D>) -> Result<StageResult<D>, ContactError> {
+    let dl = 1.0 - run.st.lambda;
+    Ok(run.step(Step::Run(Stage::load(dl)))?.expect("a stage"))
+}
+
+/// Translates the given obstacles by `direction · length` (each its own direction, m per
+/// unit parameter).
+pub fn translate<const D: usize>(
+    run: &mut Run<D>,
+    moves: &[(usize, SVector<f64, D>)],
+    length: f64,
+) -> Result<StageResult<D>, ContactError> {
+    let mut vel = vec![SVector::<f64, D>::zeros(); run.eng.obstacles.len()];
+    for (k, d) in moves {
+        vel[*k] = *d;
+    }
+    Ok(run
+        .step(Step::Run(Stage::translate(vel, length)))?
+        .expect("a stage"))
+}
+
+/// What a lift test found (SPEC §9 step 4). Only `Breakdown` is not physics.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "outcome", rename_all = "snake_case")]
+pub enum LiftOutcome {
+    /// The fingers hold the whole weight without the table.
+    Passed,
+    /// Every contact of finger `finger` (0 or 1) slips: the finger slides as a whole before
+    /// the fingers carry the weight (not yet liftable).
+    GrossSlip {
+        /// Finger number.
+        finger: usize,
+    },
+    /// The contacts cannot hold the body at all (e.g. a two-point grip whose axis misses the
+    /// centre of mass: the body would rotate about it, or fall away).
+    CannotHold {
+        /// What the body would do.
+        would: Would,
+    },
+    /// The engine broke down (a numerical failure, not a physical outcome).
+    Breakdown {
+        /// The engine's status.
+        status: Status,
+    },
+}
+
+/// Result of a lift test.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LiftTest {
+    /// The outcome.
+    #[serde(flatten)]
+    pub outcome: LiftOutcome,
+    /// Liftable weight w (N): the magnitude of the net force the fingers carry when the test
+    /// ends (the weight when passed).
+    pub liftable_weight: f64,
+    /// The object's weight (N).
+    pub weight: f64,
+    /// Fraction of the table's load still on the (virtual) table when the test ended.
+    pub table_share_left: f64,
+    /// Load factor on gravity reached without the table.
+    pub load_factor: f64,
+    /// Events during the test.
+    pub events: usize,
+    /// Worst invariants over the test's stages.
+    pub invariants: Invariants,
+}
+
+impl LiftTest {
+    /// Whether the test passed.
+    pub fn passed(&self) -> bool {
+        self.outcome == LiftOutcome::Passed
+    }
+}
+
+/// Step 4 of Algorithm 2 on a copy of the run's state: the table's contact forces are
+/// replaced by an equal external load (no jump), which is ramped to zero, so the table's share
+/// moves to the fingers; with `max_factor > 1`, gravity is then increased up to `max_factor`.
+/// Gross slip of a finger (all its contacts slipping) ends the test. Returns the test and the
+/// script that replays it from the run's start (for a dump).
+pub fn lift_test<const D: usize>(
+    run: &mut Run<D>,
+    table: usize,
+    max_factor: f64,
+) -> Result<(LiftTest, Vec<Step<D>>), ContactError> {
+    let fingers = run.fingers();
+    let groups: Vec<usize> = fingers
+        .iter()
+        .filter_map(|&k| match run.eng.obstacles[k].role {
+            Role::Finger(i) => Some(i),
+            _ => None,
+        })
+        .collect();
+    let mut st = run.st.clone();
+    let mut script = run.script.clone();
+    let weight = total_load(&run.eng).norm();
+    let mut events = 0;
+    let mut apply = |eng: &mut Engine<D>, st: &mut State<D>, step: Step<D>| {
+        let r = apply_step(eng, st, &step);
+        script.push(step);
+        r
+    };
+    apply(
+        &mut run.eng,
+        &mut st,
+        Step::TransferToLoad { obstacle: table },
+    )?;
+    let transfer = Stage {
+        length: 1.0,
+        velocity: vec![],
+        load_rate: 0.0,
+        extra_rate: -1.0,
+        stop_on_gross_slip: groups.clone(),
+    };
+    let r1 = apply(&mut run.eng, &mut st, Step::Run(transfer))?.expect("a stage");
+    events += r1.events.len();
+    let mut worst = r1.worst;
+    let mut status = r1.status;
+    if status.completed() && max_factor > st.lambda {
+        let over = Stage {
+            length: 1.0,
+            velocity: vec![],
+            load_rate: max_factor - st.lambda,
+            extra_rate: 0.0,
+            stop_on_gross_slip: groups.clone(),
+        };
+        let r2 = apply(&mut run.eng, &mut st, Step::Run(over))?.expect("a stage");
+        events += r2.events.len();
+        worst = softgrasp_contact::engine::worst_of(worst, r2.worst);
+        // Gross slip under overload still means the weight (λ = 1) was held.
+        status = match r2.status {
+            Status::Completed | Status::Stopped { .. } | Status::Unsupported { .. } => {
+                Status::Completed
+            }
+            s => s,
+        };
+    }
+    let held: SVector<f64, D> = fingers
+        .iter()
+        .map(|&k| run.eng.obstacle_force(&st, k))
+        .sum();
+    let outcome = match status {
+        Status::Completed => LiftOutcome::Passed,
+        Status::Stopped { .. } => {
+            let finger = groups
+                .iter()
+                .copied()
+                .find(|&f| gross_slip_of(&run.eng, &st, f))
+                .unwrap_or(0);
+            LiftOutcome::GrossSlip { finger }
+        }
+        Status::Unsupported { would, .. } => LiftOutcome::CannotHold { would },
+        s => LiftOutcome::Breakdown { status: s },
+    };
+    let test = LiftTest {
+        outcome,
+        liftable_weight: held.norm(),
+        weight,
+        table_share_left: if status.completed() {
+            0.0
+        } else {
+            st.extra_factor
+        },
+        load_factor: st.lambda,
+        events,
+        invariants: worst,
+    };
+    Ok((test, script))
+}
+
+/// Whether every active contact of finger group `f` slips.
+fn gross_slip_of<const D: usize>(eng: &Engine<D>, st: &State<D>, f: usize) -> bool {
+    let mut n = 0;
+    let mut slip = 0;
+    for c in &st.contacts {
+        if let Some(k) = c.mode.obstacle() {
+            if eng.obstacles[k].role == Role::Finger(f) {
+                n += 1;
+                if matches!(c.mode, Mode::Slip { .. }) {
+                    slip += 1;
+                }
+            }
+        }
+    }
+    n > 0 && slip == n
+}
+
+/// Step 5 of Algorithm 2: translates the fingers by `up · height`; succeeds (`true`) when the
+/// stage completed with no table contact left.
+pub fn lift<const D: usize>(
+    run: &mut Run<D>,
+    up: SVector<f64, D>,
+    height: f64,
+) -> Result<(StageResult<D>, bool), ContactError> {
+    let moves: Vec<(usize, SVector<f64, D>)> = run.fingers().iter().map(|&k| (k, up)).collect();
+    let r = translate(run, &moves, height)?;
+    let off_table = run.eng.contact_sets(&run.st).table.is_empty();
+    let ok = r.status.completed() && off_table;
+    Ok((r, ok))
+}
