@@ -64,16 +64,20 @@ pub struct PickupSettings {
     pub radius: f64,
     /// Height of the grip axis above the table, m (default: the settled centre of mass).
     pub height: Option<f64>,
-    /// Azimuth of the grip axis in the table plane, degrees from +x (default: 0).
-    pub axis: f64,
+    /// Azimuth of the grip axis in the table plane, degrees from +x (default: the direction
+    /// across which the resting body is narrowest, whole degrees, preferring 0° within 2 %).
+    pub axis: Option<f64>,
     /// Downward tilt of the squeeze directions, degrees (default: 10).
     pub tilt: f64,
     /// Squeeze step per finger, m (default: 5e-4).
     pub step: f64,
     /// Largest finger travel, m (default: 0.35 × the object's half-width along the axis).
     pub max_depth: Option<f64>,
-    /// Largest principal strain (absolute) before the squeeze is stopped (default: 0.2).
+    /// Largest principal strain (absolute) before the squeeze is stopped (default: 0.2),
+    /// measured as `strain_measure` says.
     pub max_strain: f64,
+    /// Which strain `max_strain` limits (default: `fingertip`).
+    pub strain_measure: StrainMeasure,
     /// Lift height after a passed lift test, m (default: 0.005).
     pub lift_height: f64,
     /// Gap left between each fingertip and the settled surface at placement, m (default: 1e-4 R).
@@ -90,6 +94,10 @@ pub struct PickupSettings {
     /// Extra margin of the finger candidate region beyond the fingertip radius, m (default:
     /// 0.3 R + 2 × the mean boundary edge).
     pub candidate_margin: Option<f64>,
+    /// Levels of local refinement (longest-edge bisection, each halving the edge length) of
+    /// the surface tets near the fingertips' paths, so that a contact patch spans more nodes
+    /// (default: 0, the mesh as given).
+    pub refine: usize,
     /// Reruns allowed when a non-candidate node penetrates an obstacle (default: 3).
     pub max_reruns: usize,
     /// Keep a copy of the state after every squeeze step (for `.vtu` output; default: false).
@@ -107,22 +115,42 @@ impl Default for PickupSettings {
             mu_table: None,
             radius: 0.01,
             height: None,
-            axis: 0.0,
+            axis: None,
             tilt: 10.0,
             step: 5e-4,
             max_depth: None,
             max_strain: 0.2,
+            strain_measure: StrainMeasure::Fingertip,
             lift_height: 0.005,
             clearance: None,
             rest_facet: None,
             orientation: None,
             lift_test_factor: 1.0,
             candidate_margin: None,
+            refine: 0,
             max_reruns: 3,
             keep_states: false,
             engine: softgrasp_contact::Settings::default(),
         }
     }
+}
+
+/// The strain that `max_strain` limits.
+///
+/// Under a node-to-sphere contact the element strain is singular: on the presets its largest
+/// value at the same squeeze depth doubles when the mesh is refined (docs/pickup.md), so a
+/// limit on it stops every squeeze earlier on a finer mesh. The fingertip-scale strain — the
+/// volume average of the strain tensor over the elements within 2 R of a fingertip centre —
+/// converges with the mesh and measures what "linear elasticity stops being credible" means
+/// at the scale of the grasp.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum StrainMeasure {
+    /// Largest absolute principal value of the strain averaged over each fingertip's region.
+    #[default]
+    Fingertip,
+    /// Largest absolute principal strain of any element (SPEC §9 literally; mesh-dependent).
+    Element,
 }
 
 /// The preset used when the settings name neither an object nor a mesh.
@@ -186,11 +214,12 @@ impl PickupSettings {
                 self.tilt
             )));
         }
-        if !self.axis.is_finite() {
-            return Err(GraspError::input(format!(
-                "axis = {}: must be finite (degrees)",
-                self.axis
-            )));
+        if let Some(a) = self.axis {
+            if !a.is_finite() {
+                return Err(GraspError::input(format!(
+                    "axis = {a}: must be finite (degrees)"
+                )));
+            }
         }
         if !(self.lift_test_factor.is_finite() && self.lift_test_factor >= 1.0) {
             return Err(GraspError::input(format!(
@@ -382,22 +411,13 @@ impl PickupSetup {
         let (lo, hi) = mesh
             .bounding_box()
             .ok_or_else(|| GraspError::input("empty mesh"))?;
-        let mean_edge = {
-            let mut s = 0.0;
-            let mut n = 0usize;
-            for f in &bnd.faces {
-                for k in 0..3 {
-                    let (a, b) = (mesh.nodes[f[k]], mesh.nodes[f[(k + 1) % 3]]);
-                    s += ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2))
-                        .sqrt();
-                    n += 1;
-                }
-            }
-            s / n.max(1) as f64
-        };
+        let mean_edge = mean_boundary_edge(&mesh, &bnd.faces);
         // Grip axis and directions.
         let r = settings.radius;
-        let phi = settings.axis.to_radians();
+        let phi = settings
+            .axis
+            .unwrap_or_else(|| narrowest_azimuth(&mesh, &bnd.nodes))
+            .to_radians();
         let a = Vector3::new(phi.cos(), phi.sin(), 0.0);
         let z = Vector3::new(0.0, 0.0, 1.0);
         let t = settings.tilt.to_radians();
@@ -431,14 +451,10 @@ impl PickupSetup {
         // Half-width along the axis from the grip point, for the default travel cap.
         let half_width = 0.5 * (s0 + s1 - 2.0 * r).max(r);
         let travel_cap = settings.max_depth.unwrap_or(0.35 * half_width);
-        // Candidates.
-        let size =
-            ((hi[0] - lo[0]).powi(2) + (hi[1] - lo[1]).powi(2) + (hi[2] - lo[2]).powi(2)).sqrt();
-        let margin = settings
+        // Local refinement near the fingertips' paths (the geometry is unchanged).
+        let margin0 = settings
             .candidate_margin
             .unwrap_or(0.3 * r + 2.0 * mean_edge);
-        let band = (0.12 * (hi[2] - lo[2])).max(3.0 * mean_edge);
-        let up = z * settings.lift_height;
         let seg_dist = |x: Vector3<f64>, p: Vector3<f64>, q: Vector3<f64>| -> f64 {
             let e = q - p;
             let t = if e.norm_squared() > 0.0 {
@@ -448,21 +464,41 @@ impl PickupSetup {
             };
             (x - (p + e * t)).norm()
         };
-        let mut candidates = Vec::new();
-        for &(i, x) in &pts {
-            let near_table = x[2] <= band;
-            let mut near_finger = false;
+        let up = z * settings.lift_height;
+        let path_dist = |x: Vector3<f64>| -> f64 {
+            let mut dist = f64::INFINITY;
             for (c, d) in [(c0, d0), (c1, d1)] {
                 // approach from well outside, squeeze to the cap, lift from there
                 let start = c - d * (2.0 * clearance + 0.5 * r);
                 let end = c + d * travel_cap;
-                let dist = seg_dist(x, start, end).min(seg_dist(x, end, end + up));
-                near_finger |= dist <= r + margin;
+                dist = dist
+                    .min(seg_dist(x, start, end))
+                    .min(seg_dist(x, end, end + up));
             }
-            if near_table || near_finger {
-                candidates.push(i);
-            }
+            dist
+        };
+        if settings.refine > 0 {
+            // a surface layer: the contact patch is resolved by the surface nodes
+            mesh = softgrasp_mesh::refine::refine_where(&mesh, settings.refine, |c, surface| {
+                surface && path_dist(v3(c)) <= r + margin0
+            });
         }
+        let bnd = softgrasp_mesh::boundary::boundary(&mesh);
+        let pts: Vec<(usize, Vector3<f64>)> =
+            bnd.nodes.iter().map(|&i| (i, v3(mesh.nodes[i]))).collect();
+        let mean_edge_fine = mean_boundary_edge(&mesh, &bnd.faces);
+        // Candidates.
+        let size =
+            ((hi[0] - lo[0]).powi(2) + (hi[1] - lo[1]).powi(2) + (hi[2] - lo[2]).powi(2)).sqrt();
+        let margin = settings
+            .candidate_margin
+            .unwrap_or(0.3 * r + 2.0 * mean_edge_fine);
+        let band = (0.12 * (hi[2] - lo[2])).max(3.0 * mean_edge);
+        let candidates: Vec<usize> = pts
+            .iter()
+            .filter(|(_, x)| x[2] <= band || path_dist(*x) <= r + margin)
+            .map(|&(i, _)| i)
+            .collect();
         // Rigid checks on the undeformed body (Algorithm 2 step 2): the contact normal of the
         // rigid object is its inward surface normal at the first-touch node.
         let contact_of = |node: usize, _c: Vector3<f64>, mu: f64| {
@@ -561,6 +597,46 @@ impl PickupSetup {
     }
 }
 
+/// The azimuth (whole degrees in [0, 180)) across which the body's horizontal extent is
+/// smallest; 0° when within 2 % of the smallest (round bodies keep the x axis).
+fn narrowest_azimuth(mesh: &TetMesh, nodes: &[usize]) -> f64 {
+    let width = |deg: f64| {
+        let (c, s) = (deg.to_radians().cos(), deg.to_radians().sin());
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for &i in nodes {
+            let p = mesh.nodes[i];
+            let x = c * p[0] + s * p[1];
+            lo = lo.min(x);
+            hi = hi.max(x);
+        }
+        hi - lo
+    };
+    let mut best = (width(0.0), 0.0);
+    for k in 1..180 {
+        let w = width(k as f64);
+        if w < best.0 {
+            best = (w, k as f64);
+        }
+    }
+    if width(0.0) <= 1.02 * best.0 {
+        0.0
+    } else {
+        best.1
+    }
+}
+
+/// Mean edge length of the boundary triangles, m.
+fn mean_boundary_edge(mesh: &TetMesh, faces: &[[usize; 3]]) -> f64 {
+    let mut s = 0.0;
+    for f in faces {
+        for k in 0..3 {
+            let (a, b) = (mesh.nodes[f[k]], mesh.nodes[f[(k + 1) % 3]]);
+            s += ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt();
+        }
+    }
+    s / (3 * faces.len()).max(1) as f64
+}
+
 fn objects_g() -> f64 {
     crate::objects::G
 }
@@ -626,8 +702,10 @@ pub struct SqueezeStep {
     pub sliding: usize,
     /// Work of the fingers since the start, J.
     pub work: f64,
-    /// Largest principal strain (absolute).
+    /// Largest absolute principal strain of any element.
     pub max_strain: f64,
+    /// Fingertip-scale strain (see [`StrainMeasure`]).
+    pub fingertip_strain: f64,
     /// The lift test after the step (None if the step itself failed).
     pub lift_test: Option<LiftTest>,
 }
@@ -830,26 +908,50 @@ fn penetrating(setup: &PickupSetup, run: &Run<3>, u: &[f64]) -> Vec<usize> {
     out
 }
 
-fn principal_strain_max(mesh: &TetMesh, u: &[f64]) -> f64 {
+fn principal_abs_max(e: &[f64; 6]) -> f64 {
+    let m = nalgebra::Matrix3::new(
+        e[0],
+        0.5 * e[3],
+        0.5 * e[5],
+        0.5 * e[3],
+        e[1],
+        0.5 * e[4],
+        0.5 * e[5],
+        0.5 * e[4],
+        e[2],
+    );
+    m.symmetric_eigenvalues().amax()
+}
+
+/// (largest element principal strain, fingertip-scale strain) of the displacement `u` with
+/// the fingertips centred at `centres` (see [`StrainMeasure`]).
+fn strains(mesh: &TetMesh, u: &[f64], centres: &[Vector3<f64>], r: f64) -> (f64, f64) {
     let Ok(eps) = softgrasp_fem::post::element_strains(mesh, u) else {
-        return f64::INFINITY;
+        return (f64::INFINITY, f64::INFINITY);
     };
-    eps.iter()
-        .map(|e| {
-            let m = nalgebra::Matrix3::new(
-                e[0],
-                0.5 * e[3],
-                0.5 * e[5],
-                0.5 * e[3],
-                e[1],
-                0.5 * e[4],
-                0.5 * e[5],
-                0.5 * e[4],
-                e[2],
-            );
-            m.symmetric_eigenvalues().amax()
-        })
-        .fold(0.0, f64::max)
+    let element = eps.iter().map(principal_abs_max).fold(0.0, f64::max);
+    let mut tip: f64 = 0.0;
+    for c in centres {
+        let mut acc = [0.0; 6];
+        let mut vol = 0.0;
+        for (e, t) in mesh.tets.iter().enumerate() {
+            let mut x = Vector3::zeros();
+            for &n in t {
+                x += v3(mesh.nodes[n]) * 0.25;
+            }
+            if (x - c).norm() <= 2.0 * r {
+                let v = mesh.tet_volume(e);
+                vol += v;
+                for k in 0..6 {
+                    acc[k] += v * eps[e][k];
+                }
+            }
+        }
+        if vol > 0.0 {
+            tip = tip.max(principal_abs_max(&acc.map(|a| a / vol)));
+        }
+    }
+    (element, tip)
 }
 
 fn peak_von_mises(mesh: &TetMesh, material: &Material, u: &[f64]) -> f64 {
@@ -1102,7 +1204,19 @@ fn attempt(
         if !missing.is_empty() {
             return Ok(Attempt::Missing(missing));
         }
-        let strain = principal_strain_max(&setup.mesh, &u);
+        let centres: Vec<Vector3<f64>> = (0..2)
+            .map(|k| {
+                let Shape::Sphere { center, .. } = run.eng.obstacles[k].shape else {
+                    unreachable!("fingers are spheres")
+                };
+                center + run.st.offsets[k]
+            })
+            .collect();
+        let (strain, tip_strain) = strains(&setup.mesh, &u, &centres, settings.radius);
+        let limited = match settings.strain_measure {
+            StrainMeasure::Fingertip => tip_strain,
+            StrainMeasure::Element => strain,
+        };
         let sets = run.eng.contact_sets(&run.st);
         let ff = [
             run.eng.obstacle_force(&run.st, 0),
@@ -1120,6 +1234,7 @@ fn attempt(
             sliding: sets.sliding.len(),
             work: finger_work(&run),
             max_strain: strain,
+            fingertip_strain: tip_strain,
             lift_test: None,
         };
         if settings.keep_states {
@@ -1127,7 +1242,7 @@ fn attempt(
                 .snapshots
                 .push(snapshot(&run, setup, &label, travel, u.clone()));
         }
-        if strain > settings.max_strain {
+        if limited > settings.max_strain {
             result.steps.push(rec);
             break Some(FailReason::DepthLimit {
                 by: "strain".into(),

@@ -10,6 +10,7 @@ mod error;
 pub mod generate;
 pub mod io;
 pub mod quality;
+pub mod refine;
 pub mod surface_io;
 mod types;
 pub mod validate;

@@ -54,7 +54,7 @@ pub struct Args {
     /// Height of the grip axis above the table, m [the settled centre of mass].
     #[arg(long, allow_negative_numbers = true)]
     pub height: Option<f64>,
-    /// Azimuth of the grip axis, degrees from +x [0].
+    /// Azimuth of the grip axis, degrees from +x [across the narrowest width].
     #[arg(long, allow_negative_numbers = true)]
     pub axis: Option<f64>,
     /// Downward tilt of the squeeze directions, degrees [10].
@@ -110,7 +110,7 @@ mu = 0.34                  # finger and table friction                   [the pr
 # mu_table = 0.5           #                                             [mu]
 radius = 0.01              # fingertip radius, m                         [0.01]
 # height = 0.036           # grip height above the table, m              [settled centre of mass]
-axis = 0.0                 # grip azimuth, degrees from +x               [0]
+# axis = 0.0               # grip azimuth, degrees from +x               [narrowest width]
 tilt = 10.0                # squeeze tilt below horizontal, degrees      [10]
 step = 0.0005              # squeeze step per finger, m                  [5e-4]
 # max_depth = 0.01         # largest finger travel, m                    [0.35 × half-width]
@@ -165,7 +165,7 @@ fn settings_from(a: &Args) -> anyhow::Result<PickupSettings> {
     set_opt!(s.mu_table, a.mu_table);
     set!(s.radius, a.radius);
     set_opt!(s.height, a.height);
-    set!(s.axis, a.axis);
+    set_opt!(s.axis, a.axis);
     set!(s.tilt, a.tilt);
     set!(s.step, a.step);
     set_opt!(s.max_depth, a.max_depth);
