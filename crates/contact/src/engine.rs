@@ -1669,7 +1669,16 @@ impl<const D: usize> Engine<D> {
         let mut flipped: HashSet<usize> = HashSet::new();
         let mut released: HashSet<usize> = HashSet::new();
         let tol_g = self.settings.gap_tol;
+        // Gross slip in a cycle: a stage that stops on gross slip whose search visits a mode
+        // set with every contact of a stop group slipping, and then cycles, has no
+        // quasi-static continuation with that group holding: the group slides as a whole.
+        let start_contacts = st.contacts.clone();
+        let start_events = events.len();
+        let mut visited_gross_slip = false;
         for _iter in 0..self.settings.max_mode_iterations {
+            if !visited_gross_slip && self.gross_slip(st, stage).is_some() {
+                visited_gross_slip = true;
+            }
             let fs = self.force_scale(st);
             let tol_f = self.settings.force_tol * fs;
             let rates = match self.rates(st, stage, solves) {
@@ -1857,6 +1866,12 @@ impl<const D: usize> Engine<D> {
             let key: Vec<Mode> = st.contacts.iter().map(|c| c.mode).collect();
             if !seen.insert(key) {
                 if single {
+                    if visited_gross_slip {
+                        // the onset of gross slip: report it at the last accepted state
+                        st.contacts = start_contacts;
+                        events.truncate(start_events);
+                        return Err(Status::Stopped { param: st.param });
+                    }
                     return Err(Status::ModeSearchFailed { param: st.param });
                 }
                 single = true;
@@ -1932,6 +1947,11 @@ impl<const D: usize> Engine<D> {
                     }
                 }
             }
+        }
+        if visited_gross_slip {
+            st.contacts = start_contacts;
+            events.truncate(start_events);
+            return Err(Status::Stopped { param: st.param });
         }
         Err(Status::ModeSearchFailed { param: st.param })
     }

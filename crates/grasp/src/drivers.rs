@@ -244,11 +244,14 @@ pub fn lift_test<const D: usize>(
     let outcome = match status {
         Status::Completed => LiftOutcome::Passed,
         Status::Stopped { .. } => {
+            // the group whose contacts all slip; at the onset of gross slip found by the
+            // mode search (state restored to the last accepted one), the group closest to
+            // its cones
             let finger = groups
                 .iter()
                 .copied()
                 .find(|&f| gross_slip_of(&run.eng, &st, f))
-                .unwrap_or(0);
+                .unwrap_or_else(|| closest_to_cone(&run.eng, &st, &groups));
             LiftOutcome::GrossSlip { finger }
         }
         Status::Unsupported { would, .. } => LiftOutcome::CannotHold { would },
@@ -268,6 +271,32 @@ pub fn lift_test<const D: usize>(
         invariants: worst,
     };
     Ok((test, script))
+}
+
+/// The finger group whose least-loaded contact is nearest to its cone (max over the group of
+/// |R_t| / (μ R_n), the group with the largest minimum).
+fn closest_to_cone<const D: usize>(eng: &Engine<D>, st: &State<D>, groups: &[usize]) -> usize {
+    let mut best = (f64::NEG_INFINITY, groups.first().copied().unwrap_or(0));
+    for &f in groups {
+        let mut worst = f64::INFINITY;
+        for (a, c) in st.contacts.iter().enumerate() {
+            let Some(k) = c.mode.obstacle() else { continue };
+            if eng.obstacles[k].role != Role::Finger(f) {
+                continue;
+            }
+            let x = eng.position(st, a);
+            let n = eng.obstacles[k].normal(&x, &st.offsets[k]);
+            let rn = c.force.dot(&n);
+            let rt = (c.force - n * rn).norm();
+            let mu = eng.obstacles[k].friction;
+            let ratio = if mu * rn > 0.0 { rt / (mu * rn) } else { 1.0 };
+            worst = worst.min(ratio);
+        }
+        if worst.is_finite() && worst > best.0 {
+            best = (worst, f);
+        }
+    }
+    best.1
 }
 
 /// Whether every active contact of finger group `f` slips.

@@ -1171,8 +1171,6 @@ fn attempt(
             enabled: true,
         })?;
     }
-    run.eng.reset_energy(&mut run.st);
-    // energy accounting restarts at placement: `work` is the fingers' work from here on
     if settings.keep_states {
         result
             .snapshots
