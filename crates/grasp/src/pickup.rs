@@ -786,7 +786,9 @@ pub struct PickupResult {
     pub work_lift: Option<f64>,
     /// Liftable weight against squeeze depth: (m, N).
     pub liftable_weight: Vec<(f64, f64)>,
-    /// Every squeeze step with its lift test.
+    /// Every squeeze step with its lift test (JSON key `lift_tests`: one entry per step with
+    /// depth, forces, contacts, strains and the test's outcome).
+    #[serde(rename = "lift_tests")]
     pub steps: Vec<SqueezeStep>,
     /// Largest von Mises stress at the pass (or the end), Pa.
     pub peak_von_mises: f64,

@@ -97,14 +97,7 @@ pub struct Args {
 
 /// The built-in example scenario (printed by `--print-example`).
 pub const EXAMPLE: &str = r#"# softgrasp pickup scenario: every key is optional (defaults in brackets).
-[body]
-object = "orange"          # tomato | orange | steamed-bun | football   [tomato]
-# mesh = "scan.stl"        # or a mesh file (exclusive with object)
-# edge = 0.008             # m, generated meshes                        [the preset's]
-# young = 1.4e5            # Pa                                          [the preset's]
-# poisson = 0.4            #                                             [the preset's]
-# weight = 1.868           # N (or density = 950, kg/m³)                 [the preset's]
-
+# Top-level keys first: in TOML every key after a [table] header belongs to that table.
 mu = 0.34                  # finger and table friction                   [the preset's]
 # mu_finger = 0.34         #                                             [mu]
 # mu_table = 0.5           #                                             [mu]
@@ -113,10 +106,20 @@ radius = 0.01              # fingertip radius, m                         [0.01]
 # axis = 0.0               # grip azimuth, degrees from +x               [narrowest width]
 tilt = 10.0                # squeeze tilt below horizontal, degrees      [10]
 step = 0.0005              # squeeze step per finger, m                  [5e-4]
-# max_depth = 0.01         # largest finger travel, m                    [0.35 × half-width]
-max_strain = 0.2           # stop when the largest principal strain passes this [0.2]
+# max_depth = 0.01         # largest finger travel, m                    [0.35 x half-width]
+max_strain = 0.2           # stop when the strain passes this            [0.2]
+strain_measure = "fingertip" # or "element" (docs/commands/pickup.md)    [fingertip]
 lift_height = 0.005        # m                                           [0.005]
 # rest_facet = 0           # stability rank of the resting facet         [keep, else 0]
+# refine = 1               # levels of local refinement near the fingertips [0]
+
+[body]
+object = "orange"          # tomato | orange | steamed-bun | football    [tomato]
+# mesh = "scan.stl"        # or a mesh file (exclusive with object)
+# edge = 0.008             # m, generated meshes                         [the preset's]
+# young = 1.4e5            # Pa                                          [the preset's]
+# poisson = 0.4            #                                             [the preset's]
+# weight = 1.868           # N (or density = 950, kg/m^3)                [the preset's]
 
 [engine]                   # contact engine (docs/contact.md)
 max_slip_turn = 0.05       # rad                                         [0.05]
