@@ -2,8 +2,6 @@
 //! material. Shared by every subcommand that needs a body (`static`, `rest-shape`, …).
 #![allow(dead_code)]
 
-use softgrasp::fem::Material;
-use softgrasp::mesh::TetMesh;
 use std::path::PathBuf;
 
 /// Where the body comes from and what it is made of.
@@ -30,102 +28,36 @@ pub struct BodyArgs {
     pub density: Option<f64>,
 }
 
-/// A loaded body.
-#[derive(Debug, Clone)]
-pub struct Body {
-    /// Object or file name.
-    pub name: String,
-    /// The validated tetrahedral mesh.
-    pub mesh: TetMesh,
-    /// The validated material.
-    pub material: Material,
-    /// Object–finger friction coefficient, when the preset defines one.
-    pub friction: Option<f64>,
-}
+/// A loaded body (see `softgrasp::grasp::body`).
+pub use softgrasp::grasp::body::Body;
 
-/// Default material of a body read from a file (matches `fem::Material::default()`).
-const FILE_DEFAULT: Material = Material {
-    youngs_modulus: 2.5e5,
-    poisson_ratio: 0.3,
-    density: 1000.0,
-};
-
-/// Loads and validates the body described by `args`.
-///
-/// - `--object NAME`: the Table 2.1 preset (`softgrasp_grasp::objects`), meshed at `--edge`
-///   (default: the preset's) and resting on z = 0; its E, ν, density and object–finger μ, each
-///   overridable.
-/// - `--mesh FILE`: a volume mesh read and validated by `softgrasp_mesh::io::read_mesh`, or a
-///   closed surface (.stl, .obj, .ply) tetrahedralized at `--edge` (default: an eighth of the
-///   smallest bounding-box side); material from the flags or the file defaults.
-///
-/// Every failure (unknown object, unreadable file, invalid mesh or material) is an error whose
-/// message names the object, file, line or element; the CLI exits 2 on it.
+/// Loads and validates the body described by `args` through the one body builder of the
+/// library (`softgrasp::grasp::body::load`): a Table 2.1 preset meshed at `--edge` and resting
+/// on z = 0, or a volume mesh / closed surface file, with material overrides. Every failure
+/// names the object, file, line or element; the CLI exits 2 on it.
 pub fn load_body(args: &BodyArgs) -> anyhow::Result<Body> {
-    use anyhow::Context;
+    let spec = softgrasp::grasp::BodySpec {
+        object: args.object.clone(),
+        mesh: args.mesh.clone(),
+        edge: args.edge,
+        young: args.young,
+        poisson: args.poisson,
+        density: args.density,
+        weight: None,
+    };
     if let Some(e) = args.edge {
         if !(e.is_finite() && e > 0.0) {
             anyhow::bail!("--edge {e}: the edge length must be finite and > 0 (m)");
         }
     }
-    let (name, mesh, base, friction) = match (&args.mesh, &args.object) {
-        (Some(_), Some(_)) => anyhow::bail!("give either --mesh FILE or --object NAME, not both"),
-        (None, None) => anyhow::bail!(
+    if args.mesh.is_some() && args.object.is_some() {
+        anyhow::bail!("give either --mesh FILE or --object NAME, not both");
+    }
+    if args.mesh.is_none() && args.object.is_none() {
+        anyhow::bail!(
             "no body: give --mesh FILE or --object NAME ({})",
             softgrasp::grasp::objects::NAMES.join(", ")
-        ),
-        (None, Some(obj)) => {
-            let p = softgrasp::grasp::objects::preset(obj)?;
-            let mesh = p
-                .mesh(args.edge)
-                .with_context(|| format!("meshing the {obj} preset"))?;
-            (
-                p.name.to_string(),
-                mesh,
-                p.material,
-                Some(p.friction_finger),
-            )
-        }
-        (Some(path), None) => {
-            let mesh = if crate::cmd::mesh::is_surface_file(path) {
-                crate::cmd::mesh::tetrahedralize_surface_file(path, args.edge)?
-            } else {
-                if args.edge.is_some() {
-                    anyhow::bail!(
-                        "--edge applies to generated meshes (--object or a surface file), not to the volume mesh {}",
-                        path.display()
-                    );
-                }
-                // Name the file once: I/O and format errors already carry the path,
-                // validation errors (element/node) do not.
-                softgrasp::mesh::io::read_mesh(path).map_err(|e| {
-                    let (msg, file) = (e.to_string(), path.display().to_string());
-                    if msg.contains(&file) {
-                        anyhow::anyhow!(msg)
-                    } else {
-                        anyhow::anyhow!("{file}: {msg}")
-                    }
-                })?
-            };
-            let name = path
-                .file_name()
-                .map(|s| s.to_string_lossy().into_owned())
-                .unwrap_or_else(|| path.display().to_string());
-            (name, mesh, FILE_DEFAULT, None)
-        }
-    };
-    let material = Material {
-        youngs_modulus: args.young.unwrap_or(base.youngs_modulus),
-        poisson_ratio: args.poisson.unwrap_or(base.poisson_ratio),
-        density: args.density.unwrap_or(base.density),
-    };
-    material
-        .validate()
-        .with_context(|| format!("material of {name}"))?;
-    Ok(Body {
-        name,
-        mesh,
-        material,
-        friction,
-    })
+        );
+    }
+    Ok(softgrasp::grasp::body::load(&spec, None)?)
 }

@@ -141,29 +141,8 @@ struct Results2d {
     quality: TriQuality,
 }
 
-/// Whether `path` is a surface file (.stl, .obj, .ply) to tetrahedralize.
-pub(crate) fn is_surface_file(path: &Path) -> bool {
-    surface_io::is_surface_path(path)
-}
-
-/// Reads a closed surface file and tetrahedralizes it at `edge` (m; default: an eighth of
-/// the smallest side of its bounding box).
-pub(crate) fn tetrahedralize_surface_file(
-    path: &Path,
-    edge: Option<f64>,
-) -> anyhow::Result<TetMesh> {
-    tetrahedralize_surface(path, edge.map(Size::Edge))
-}
-
 fn tetrahedralize_surface(path: &Path, size: Option<Size>) -> anyhow::Result<TetMesh> {
-    let s = surface_io::read_surface(path)?;
-    let sdf = generate::surface_signed_distance(&s)
-        .with_context(|| format!("surface {}", path.display()))?;
-    let (lo, hi) = sdf.bounding_box();
-    let size = size
-        .unwrap_or_else(|| Size::Edge((hi[0] - lo[0]).min(hi[1] - lo[1]).min(hi[2] - lo[2]) / 8.0));
-    generate::surface_to_tets(&s, size)
-        .with_context(|| format!("tetrahedralizing {}", path.display()))
+    Ok(softgrasp::grasp::body::tetrahedralize_surface(path, size)?)
 }
 
 fn need(v: Option<f64>, flag: &str, shape: &str) -> anyhow::Result<f64> {
@@ -333,7 +312,7 @@ pub fn run(args: Args, ctx: &Ctx) -> anyhow::Result<ExitCode> {
         );
         analytic = Some(p.shape.volume());
     } else if let Some(path) = &args.input {
-        if is_surface_file(path) {
+        if surface_io::is_surface_path(path) {
             inputs.source = "surface".into();
             let m = tetrahedralize_surface(path, size)?;
             let s = surface_io::read_surface(path)?;
