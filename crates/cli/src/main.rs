@@ -25,6 +25,8 @@ enum Command {
     /// Pick up a soft object with two fingertips: rest it on the table, settle, squeeze with
     /// lift tests, lift (thesis Algorithms 1–2).
     Pickup(cmd::pickup::Args),
+    /// Pickup studies: table-2.1, young-vs-work, soft-vs-rigid, convergence (SPEC §9).
+    Study(cmd::study::Args),
     /// Generate a mesh (primitive, preset object or surface file) or read one; report counts,
     /// volume, bounding box and element quality.
     Mesh(cmd::mesh::Args),
@@ -47,6 +49,7 @@ fn main() -> ExitCode {
     let ctx = common::Ctx { quiet: cli.quiet };
     let result = match cli.command {
         Command::Pickup(a) => cmd::pickup::run(a, &ctx),
+        Command::Study(a) => cmd::study::run(a, &ctx),
         Command::Mesh(a) => cmd::mesh::run(a, &ctx),
         Command::Static(a) => cmd::static_solve::run(a, &ctx),
         Command::RestShape(a) => cmd::rest_shape::run(a, &ctx),

@@ -142,3 +142,34 @@ fn bad_input_exits_2_naming_the_key() {
         assert!(err.contains(word), "{flags:?}: {err}");
     }
 }
+
+#[test]
+fn young_vs_work_study_prints_rows_and_writes_json_and_plots() {
+    let dir = tempfile::tempdir().unwrap();
+    let j = dir.path().join("s.json");
+    let out = dir.path().join("plots");
+    let o = bin()
+        .args(["study", "young-vs-work", "--young", "2e4,6e4", "--json"])
+        .arg(&j)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_ok(&o);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        text.contains("| 2.000e4 |") && text.contains("| 6.000e4 |"),
+        "{text}"
+    );
+    let v = json(&j);
+    let rows = v["results"].as_array().unwrap();
+    assert_eq!(rows.len(), 2);
+    // a stiffer object needs more finger work to be lifted (docs/commands/study.md)
+    assert!(f(&rows[1]["work"]) > f(&rows[0]["work"]), "{rows:?}");
+    assert!(out.join("young_vs_work.png").is_file());
+    let o = bin()
+        .args(["study", "young-vs-work", "--young", "-1"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+}

@@ -11,6 +11,7 @@ pub mod drivers;
 pub mod objects;
 pub mod pickup;
 pub mod rest;
+pub mod study;
 
 pub use body::{Body, BodySpec};
 pub use pickup::{PickupResult, PickupSettings, PickupSetup};

@@ -662,8 +662,14 @@ pub enum FailReason {
         /// What it would do.
         would: Would,
     },
-    /// The fingers lost the object during the lift (gross slip).
-    SlippedDuringLift,
+    /// The fingers did not bring the object off the table: they slid on it or it turned in
+    /// the grip (gross slip, or still touching the table at the end of the lift).
+    SlippedDuringLift {
+        /// The lift stage's status.
+        status: Status,
+        /// Table contacts left at its end.
+        table_contacts: usize,
+    },
     /// The engine broke down: a numerical failure, with the stage's problem kept for replay.
     SolverBreakdown {
         /// Stage name.
@@ -680,7 +686,7 @@ impl FailReason {
             FailReason::NoForceClosure => "no_force_closure",
             FailReason::DepthLimit { .. } => "depth_limit",
             FailReason::Unsupported { .. } => "unsupported",
-            FailReason::SlippedDuringLift => "slipped_during_lift",
+            FailReason::SlippedDuringLift { .. } => "slipped_during_lift",
             FailReason::SolverBreakdown { .. } => "solver_breakdown",
         }
     }
@@ -1325,8 +1331,11 @@ fn attempt(
         None
     } else {
         match r.status {
-            Status::Completed | Status::Stopped { .. } | Status::Unsupported { .. } => {
-                Some(FailReason::SlippedDuringLift)
+            s @ (Status::Completed | Status::Stopped { .. } | Status::Unsupported { .. }) => {
+                Some(FailReason::SlippedDuringLift {
+                    status: s,
+                    table_contacts: run.eng.contact_sets(&run.st).table.len(),
+                })
             }
             s => Some(FailReason::SolverBreakdown {
                 stage: "lift".into(),

@@ -32,7 +32,7 @@ pub struct SurfaceView {
     pub markers: Vec<Marker>,
     /// Legend label of each marker kind.
     pub marker_labels: Vec<String>,
-    /// Spheres: centre (m) and radius (m), drawn translucent.
+    /// Spheres: centre (m) and radius (m), drawn grey (tessellated, hidden like the faces).
     pub spheres: Vec<([f64; 3], f64)>,
     /// Direction from the object toward the viewer (need not be unit).
     pub view_dir: [f64; 3],
@@ -96,8 +96,35 @@ fn unit(a: [f64; 3]) -> [f64; 3] {
 
 enum Item {
     Face(usize),
-    Sphere(usize),
+    Ball(usize),
     Marker(usize),
+}
+
+/// A sphere as outward triangles (latitude–longitude, 12 × 24).
+fn tessellate(c: [f64; 3], r: f64) -> Vec<[[f64; 3]; 3]> {
+    let (nl, nm) = (12, 24);
+    let p = |i: usize, j: usize| {
+        let th = std::f64::consts::PI * i as f64 / nl as f64;
+        let ph = 2.0 * std::f64::consts::PI * j as f64 / nm as f64;
+        [
+            c[0] + r * th.sin() * ph.cos(),
+            c[1] + r * th.sin() * ph.sin(),
+            c[2] + r * th.cos(),
+        ]
+    };
+    let mut out = Vec::new();
+    for i in 0..nl {
+        for j in 0..nm {
+            let (a, b, cc, d) = (p(i, j), p(i + 1, j), p(i + 1, j + 1), p(i, j + 1));
+            if i > 0 {
+                out.push([a, b, d]);
+            }
+            if i + 1 < nl {
+                out.push([b, cc, d]);
+            }
+        }
+    }
+    out
 }
 
 impl SurfaceView {
@@ -201,8 +228,18 @@ impl Chart for SurfaceView {
             let d = (proj(f[0]).2 + proj(f[1]).2 + proj(f[2]).2) / 3.0;
             items.push((d, Item::Face(i)));
         }
-        for (i, (c, _)) in self.spheres.iter().enumerate() {
-            items.push((proj(*c).2, Item::Sphere(i)));
+        let balls: Vec<[[f64; 3]; 3]> = self
+            .spheres
+            .iter()
+            .flat_map(|(c, r)| tessellate(*c, *r))
+            .collect();
+        for (i, f) in balls.iter().enumerate() {
+            let n = cross(sub(f[1], f[0]), sub(f[2], f[0]));
+            if dot(n, w) <= 0.0 {
+                continue;
+            }
+            let d = (proj(f[0]).2 + proj(f[1]).2 + proj(f[2]).2) / 3.0;
+            items.push((d, Item::Ball(i)));
         }
         for (i, m) in self.markers.iter().enumerate() {
             // slightly in front of the surface it sits on
@@ -229,20 +266,20 @@ impl Chart for SurfaceView {
                     root.draw(&Polygon::new(pts, RGBColor(s(r), s(g), s(b)).filled()))
                         .map_err(e)?;
                 }
-                Item::Sphere(i) => {
-                    let (c, rad) = self.spheres[i];
-                    let (x, y, _) = proj(c);
-                    let r = (scale * rad).round() as i32;
-                    root.draw(&Circle::new(
-                        px(x, y),
-                        r,
-                        RGBAColor(150, 150, 160, 0.55).filled(),
-                    ))
-                    .map_err(e)?;
-                    root.draw(&Circle::new(
-                        px(x, y),
-                        r,
-                        RGBColor(80, 80, 90).stroke_width(2),
+                Item::Ball(i) => {
+                    let f = balls[i];
+                    let n = unit(cross(sub(f[1], f[0]), sub(f[2], f[0])));
+                    let g = (110.0 + 120.0 * dot(n, light).abs()).round() as u8;
+                    let pts: Vec<(i32, i32)> = f
+                        .iter()
+                        .map(|p| {
+                            let (x, y, _) = proj(*p);
+                            px(x, y)
+                        })
+                        .collect();
+                    root.draw(&Polygon::new(
+                        pts,
+                        RGBColor(g, g, g.saturating_add(10)).filled(),
                     ))
                     .map_err(e)?;
                 }
@@ -325,8 +362,14 @@ mod tests {
         view.write(&dir.path().join("t.png")).unwrap();
         view.write(&dir.path().join("t.svg")).unwrap();
         let svg = std::fs::read_to_string(dir.path().join("t.svg")).unwrap();
-        // seen from (1, 1, 1) only the slanted face faces the viewer: the three others are culled
-        assert_eq!(svg.matches("<polygon").count(), 1, "{svg}");
+        // seen from (1, 1, 1) only the slanted face of the tet faces the viewer (three are
+        // culled); the sphere adds its front half
+        let polys = svg.matches("<polygon").count();
+        let ball_front = tessellate([1.5, 0.0, 0.0], 0.3)
+            .iter()
+            .filter(|f| dot(cross(sub(f[1], f[0]), sub(f[2], f[0])), [1.0, 1.0, 1.0]) > 0.0)
+            .count();
+        assert_eq!(polys, 1 + ball_front, "{svg}");
         assert_eq!(colormap(0.0), (68, 1, 84));
         assert_eq!(colormap(1.0), (253, 231, 37));
     }

@@ -6,3 +6,4 @@ pub mod pickup;
 pub mod rest_shape;
 pub mod rigid;
 pub mod static_solve;
+pub mod study;

@@ -320,7 +320,12 @@ fn describe(r: &pickup::FailReason) -> String {
         }
         DepthLimit { .. } => "the fingers reached max_depth before a lift test passed".into(),
         Unsupported { stage, would } => format!("{stage}: the body would {would:?}"),
-        SlippedDuringLift => "the fingers lost the object during the lift".into(),
+        SlippedDuringLift {
+            status,
+            table_contacts,
+        } => format!(
+            "the lift did not bring the object off the table ({table_contacts} table contacts left, lift stage {status:?}): it slid in or turned in the grip"
+        ),
         SolverBreakdown { stage, status } => {
             format!("{stage}: {status:?} (a numerical failure, not a physical outcome)")
         }
