@@ -214,30 +214,53 @@ pub fn stable_facets(mesh: &TetMesh, com: [f64; 3]) -> Result<Vec<RestFacet>, Gr
         if !(edge_distance > tol) {
             continue;
         }
-        // The contact triangle: the member triangle with the largest smallest barycentric
-        // coordinate of q.
-        let mut best = (f64::NEG_INFINITY, members[0]);
-        for &t in &members {
-            let f = tris[t];
+        // The contact triangle: among the face's corners (the rim's vertices, which do not
+        // depend on how the hull triangulated a flat face), the triangle with the largest
+        // smallest barycentric coordinate of q; ties to the smallest node ids.
+        let mut corners: Vec<usize> = rim.iter().flat_map(|&(a, b)| [a, b]).collect();
+        corners.sort_unstable_by_key(|&v| bnd.nodes[v]);
+        corners.dedup();
+        let bary_min = |f: [usize; 3]| -> f64 {
             let area = dot(
                 cross(sub(pts[f[1]], pts[f[0]]), sub(pts[f[2]], pts[f[0]])),
                 n,
             );
+            if area.abs() <= tol * tol {
+                return f64::NEG_INFINITY;
+            }
             let mut bmin = f64::INFINITY;
             for k in 0..3 {
                 let (a, b) = (pts[f[(k + 1) % 3]], pts[f[(k + 2) % 3]]);
                 bmin = bmin.min(dot(cross(sub(b, a), sub(q, a)), n) / area);
             }
-            if bmin > best.0 {
-                best = (bmin, t);
+            bmin
+        };
+        let mut best = (f64::NEG_INFINITY, [corners[0], corners[0], corners[0]]);
+        for i in 0..corners.len() {
+            for j in i + 1..corners.len() {
+                for k in j + 1..corners.len() {
+                    let f = [corners[i], corners[j], corners[k]];
+                    let b = bary_min(f);
+                    if b > best.0 {
+                        best = (b, f);
+                    }
+                }
             }
+        }
+        // orient it outward (right-hand rule along n)
+        let mut f = best.1;
+        if dot(
+            cross(sub(pts[f[1]], pts[f[0]]), sub(pts[f[2]], pts[f[0]])),
+            n,
+        ) < 0.0
+        {
+            f.swap(1, 2);
         }
         // Every boundary node on the face's plane (the hull keeps only its corners).
         let face_nodes: Vec<usize> = (0..pts.len())
             .filter(|&v| (dot(n, pts[v]) - d).abs() <= tol)
             .map(|v| bnd.nodes[v])
             .collect();
-        let f = tris[best.1];
         out.push(RestFacet {
             rank: 0,
             triangle: [bnd.nodes[f[0]], bnd.nodes[f[1]], bnd.nodes[f[2]]],
@@ -253,10 +276,12 @@ pub fn stable_facets(mesh: &TetMesh, com: [f64; 3]) -> Result<Vec<RestFacet>, Gr
             "no stable resting facet: the centre of mass projects outside every hull face",
         ));
     }
+    // Most stable first; exact ties (symmetric facets) by their node ids, so the choice does
+    // not depend on the order in which the hull was built.
     out.sort_by(|a, b| {
         b.margin
             .total_cmp(&a.margin)
-            .then(a.triangle.cmp(&b.triangle))
+            .then(a.face_nodes.cmp(&b.face_nodes))
     });
     for (k, f) in out.iter_mut().enumerate() {
         f.rank = k;

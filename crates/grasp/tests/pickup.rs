@@ -323,3 +323,25 @@ fn the_pickup_script_replays() {
     );
     assert!(rr.contact_sets.table.is_empty());
 }
+
+/// The same input gives the same setup (resting facet, candidates) and the same result, run
+/// after run: the exact hull's internal order (hash sets) must not leak into the choice among
+/// symmetric facets of equal margin (regression: the orange chose between two mirror-image
+/// facets at random and needed 2.5 or 3.0 mm).
+#[test]
+fn results_are_deterministic() {
+    let mut s = PickupSettings::default();
+    s.body.object = Some("orange".into());
+    let a = PickupSetup::new(&s).unwrap();
+    for _ in 0..4 {
+        let b = PickupSetup::new(&s).unwrap();
+        assert_eq!(a.rest, b.rest);
+        assert_eq!(a.candidates, b.candidates);
+    }
+    let r1 = pickup::run(&a, &s, &mut |_| {}).unwrap();
+    let r2 = pickup::run(&PickupSetup::new(&s).unwrap(), &s, &mut |_| {}).unwrap();
+    assert_eq!(
+        serde_json::to_string(&r1).unwrap(),
+        serde_json::to_string(&r2).unwrap()
+    );
+}
