@@ -4,7 +4,12 @@
 //!
 //! Units: SI (m, N, Pa, J). The table is the plane z = 0, gravity −9.8 m/s² along z (SPEC §1).
 #![warn(missing_docs)]
-#![allow(clippy::needless_range_loop, clippy::too_many_arguments)]
+// `!(x > 0)` deliberately rejects NaN.
+#![allow(
+    clippy::needless_range_loop,
+    clippy::too_many_arguments,
+    clippy::neg_cmp_op_on_partial_ord
+)]
 
 pub mod body;
 pub mod drivers;

@@ -338,7 +338,7 @@ fn first_touch(
         let disc = aw * aw - w.norm_squared() + r * r;
         if disc >= 0.0 {
             let s = -aw + disc.sqrt();
-            if best.is_none_or(|b| s > b.0) {
+            if best.map_or(true, |b| s > b.0) {
                 best = Some((s, i));
             }
         }

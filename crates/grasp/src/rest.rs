@@ -91,7 +91,7 @@ fn hull_triangles(points: &[[f64; 3]]) -> Result<Vec<[usize; 3]>, GraspError> {
                 for dz in -1..=1 {
                     if let Some(&i) = grid.get(&[k[0] + dx, k[1] + dy, k[2] + dz]) {
                         let d = norm(sub(points[i], [v[0], v[1], v[2]]));
-                        if best.is_none_or(|b| d < b.0) {
+                        if best.map_or(true, |b| d < b.0) {
                             best = Some((d, i));
                         }
                     }

@@ -43,8 +43,8 @@ pub fn refine_where(
                 let t = m.tets[e];
                 let mut c = [0.0; 3];
                 for &n in &t {
-                    for d in 0..3 {
-                        c[d] += 0.25 * m.nodes[n][d];
+                    for (cd, x) in c.iter_mut().zip(m.nodes[n]) {
+                        *cd += 0.25 * x;
                     }
                 }
                 mark(c, t.iter().any(|&n| on_bnd[n]))
@@ -126,7 +126,7 @@ pub fn refine_once(mesh: &TetMesh, marked: &[usize]) -> TetMesh {
             let mut cut: Option<(usize, usize)> = None;
             for &(i, j) in &EDGES {
                 let e = edge_key(t[i], t[j]);
-                if mid.contains_key(&e) && cut.is_none_or(|c| before(e, c)) {
+                if mid.contains_key(&e) && cut.map_or(true, |c| before(e, c)) {
                     cut = Some(e);
                 }
             }

@@ -534,15 +534,15 @@ fn write_picture(dir: &Path, setup: &PickupSetup, res: &PickupResult) -> anyhow:
         .map(|f| [x[f[0]], x[f[1]], x[f[2]]])
         .collect();
     let values: Vec<f64> = bnd.face_tets.iter().map(|&t| vm[t]).collect();
-    let mut markers = Vec::new();
-    for k in 0..n {
-        if s.mode[k] > 0.0 {
-            markers.push(Marker {
-                position: x[k],
-                kind: if s.mode[k] > 1.5 { 1 } else { 0 },
-            });
-        }
-    }
+    let markers: Vec<Marker> = x
+        .iter()
+        .zip(&s.mode)
+        .filter(|(_, &m)| m > 0.0)
+        .map(|(&position, &m)| Marker {
+            position,
+            kind: if m > 1.5 { 1 } else { 0 },
+        })
+        .collect();
     let view = SurfaceView {
         title: format!(
             "{} at {}, depth {:.2} mm (von Mises, Pa)",
