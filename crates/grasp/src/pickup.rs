@@ -441,7 +441,9 @@ impl PickupSetup {
         let clearance = settings.clearance.unwrap_or(1e-4 * r);
         let (s0, n0) = first_touch(&pts, g, a, r).ok_or_else(|| {
             GraspError::input(format!(
-                "the grip axis at height {height:.4e} m misses the object"
+                "no boundary node lies within the fingertip radius {r:.4e} m of the grip axis at height {height:.4e} m: \
+                 the axis misses the object, or the mesh (mean boundary edge {mean_edge:.4e} m) is too coarse for \
+                 this fingertip (contacts are node-to-surface): use a smaller edge or a larger radius"
             ))
         })?;
         let (s1, n1) =
@@ -1160,7 +1162,7 @@ fn attempt(
         first_touch(&deformed, g, -a, r_f),
     ) else {
         return Err(GraspError::input(format!(
-            "the grip axis at height {height:.4e} m misses the settled object"
+            "no boundary node of the settled object lies within the fingertip radius {r_f:.4e} m of the grip axis at height {height:.4e} m"
         )));
     };
     let c0 = g - a * (s0 + setup.clearance);

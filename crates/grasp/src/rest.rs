@@ -179,7 +179,7 @@ pub fn stable_facets(mesh: &TetMesh, com: [f64; 3]) -> Result<Vec<RestFacet>, Gr
     }
     let mut out = Vec::new();
     for (g, &r) in reps.iter().enumerate() {
-        let (n, d) = planes[r];
+        let (n_rep, _) = planes[r];
         let members: Vec<usize> = (0..tris.len()).filter(|&t| group[t] == g).collect();
         // Boundary edges of the face: directed edges whose reverse is not in the face.
         let mut edges: HashMap<(usize, usize), usize> = HashMap::new();
@@ -189,11 +189,32 @@ pub fn stable_facets(mesh: &TetMesh, com: [f64; 3]) -> Result<Vec<RestFacet>, Gr
                 *edges.entry((f[k], f[(k + 1) % 3])).or_insert(0) += 1;
             }
         }
-        let rim: Vec<(usize, usize)> = edges
+        let mut rim: Vec<(usize, usize)> = edges
             .keys()
             .filter(|(a, b)| !edges.contains_key(&(*b, *a)))
             .copied()
             .collect();
+        // The face's plane from its rim alone (Newell's formula, edges in a fixed order): it
+        // does not depend on how the hull triangulated the face or in which order it built it,
+        // so the same body gives the same facet to the last bit.
+        rim.sort_unstable_by_key(|&(a, b)| (bnd.nodes[a], bnd.nodes[b]));
+        let mut nn = [0.0; 3];
+        for &(a, b) in &rim {
+            let c = cross(pts[a], pts[b]);
+            for k in 0..3 {
+                nn[k] += c[k];
+            }
+        }
+        let l = norm(nn);
+        let n = if l > 0.0 && dot(nn, n_rep) > 0.0 {
+            [nn[0] / l, nn[1] / l, nn[2] / l]
+        } else {
+            n_rep
+        };
+        let d = rim
+            .iter()
+            .map(|&(a, _)| dot(n, pts[a]))
+            .fold(f64::NEG_INFINITY, f64::max);
         let h = d - dot(n, com); // height of the centre of mass above the face
         let q = [com[0] + h * n[0], com[1] + h * n[1], com[2] + h * n[2]];
         // Signed in-plane distance of q to each rim edge (positive inside).
