@@ -345,3 +345,23 @@ fn results_are_deterministic() {
         serde_json::to_string(&r2).unwrap()
     );
 }
+
+/// Regression (sweep of docs/benchmarks/pickup.md: the orange at μ = 1, R = 10 mm ended in
+/// `ModeSearchFailed` in its first lift test): at the onset of gross slip both finger nodes
+/// flip to slip, then to stick, and the search cycled. That cycle through a full slip of a
+/// finger is the onset of gross slip — a physical outcome — and the orange is lifted.
+#[test]
+fn gross_slip_onset_in_a_lift_test_is_not_a_breakdown() {
+    let mut s = PickupSettings::default();
+    s.body.object = Some("orange".into());
+    s.mu = Some(1.0);
+    let setup = PickupSetup::new(&s).unwrap();
+    let r = pickup::run(&setup, &s, &mut |_| {}).unwrap();
+    no_breakdown(&r);
+    assert_spec(&r);
+    assert!(r.success, "{:?}", r.reason);
+    assert!(r.steps.iter().any(|st| matches!(
+        st.lift_test.as_ref().map(|t| &t.outcome),
+        Some(LiftOutcome::GrossSlip { .. })
+    )));
+}
