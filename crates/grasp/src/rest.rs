@@ -299,9 +299,12 @@ pub fn stable_facets(mesh: &TetMesh, com: [f64; 3]) -> Result<Vec<RestFacet>, Gr
     }
     // Most stable first; exact ties (symmetric facets) by their node ids, so the choice does
     // not depend on the order in which the hull was built.
+    // Margins within 1e-9 of the body size are ties (mirror-image facets of a symmetric body
+    // differ by round-off only), so the choice is not decided by the last bits.
+    let bin = |m: f64| (m / tol).round() as i64;
     out.sort_by(|a, b| {
-        b.margin
-            .total_cmp(&a.margin)
+        bin(b.margin)
+            .cmp(&bin(a.margin))
             .then(a.face_nodes.cmp(&b.face_nodes))
     });
     for (k, f) in out.iter_mut().enumerate() {
