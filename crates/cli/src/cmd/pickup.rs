@@ -383,6 +383,13 @@ fn write_outputs(dir: &Path, setup: &PickupSetup, res: &PickupResult) -> anyhow:
         files += 1;
     }
     let mm = |d: f64| 1e3 * d;
+    // one series over the squeeze steps: (depth in mm, value)
+    let per_step = |label: &str, value: fn(&pickup::SqueezeStep) -> f64| {
+        Series::line(
+            label,
+            res.steps.iter().map(|s| (mm(s.depth), value(s))).collect(),
+        )
+    };
     let w = setup.weight;
     let depths: Vec<f64> = res.steps.iter().map(|s| mm(s.depth)).collect();
     let (d0, d1) = (
@@ -411,26 +418,8 @@ fn write_outputs(dir: &Path, setup: &PickupSetup, res: &PickupResult) -> anyhow:
         "squeeze depth per finger (mm)",
         "squeeze force (N)",
     )
-    .series(
-        Series::line(
-            "finger 1",
-            res.steps
-                .iter()
-                .map(|s| (mm(s.depth), s.squeeze_forces[0]))
-                .collect(),
-        )
-        .with_markers(),
-    )
-    .series(
-        Series::line(
-            "finger 2",
-            res.steps
-                .iter()
-                .map(|s| (mm(s.depth), s.squeeze_forces[1]))
-                .collect(),
-        )
-        .with_markers(),
-    )
+    .series(per_step("finger 1", |s| s.squeeze_forces[0]).with_markers())
+    .series(per_step("finger 2", |s| s.squeeze_forces[1]).with_markers())
     .series(Series::line(
         "W / (2 μ_F)",
         vec![(d0, target), (d1, target)],
@@ -440,43 +429,10 @@ fn write_outputs(dir: &Path, setup: &PickupSetup, res: &PickupResult) -> anyhow:
         "squeeze depth per finger (mm)",
         "contact nodes",
     )
-    .series(
-        Series::line(
-            "finger 1",
-            res.steps
-                .iter()
-                .map(|s| (mm(s.depth), s.contacts[0] as f64))
-                .collect(),
-        )
-        .with_markers(),
-    )
-    .series(
-        Series::line(
-            "finger 2",
-            res.steps
-                .iter()
-                .map(|s| (mm(s.depth), s.contacts[1] as f64))
-                .collect(),
-        )
-        .with_markers(),
-    )
-    .series(
-        Series::line(
-            "table",
-            res.steps
-                .iter()
-                .map(|s| (mm(s.depth), s.contacts[2] as f64))
-                .collect(),
-        )
-        .with_markers(),
-    )
-    .series(Series::line(
-        "sliding",
-        res.steps
-            .iter()
-            .map(|s| (mm(s.depth), s.sliding as f64))
-            .collect(),
-    ));
+    .series(per_step("finger 1", |s| s.contacts[0] as f64).with_markers())
+    .series(per_step("finger 2", |s| s.contacts[1] as f64).with_markers())
+    .series(per_step("table", |s| s.contacts[2] as f64).with_markers())
+    .series(per_step("sliding", |s| s.sliding as f64));
     for (plot, stem) in [
         (&lift, "liftable_weight"),
         (&force, "finger_force"),
