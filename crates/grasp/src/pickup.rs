@@ -94,6 +94,10 @@ pub struct PickupSettings {
     /// Extra margin of the finger candidate region beyond the fingertip radius, m (default:
     /// 0.3 R + 2 × the mean boundary edge).
     pub candidate_margin: Option<f64>,
+    /// Treat the mesh as a scan sagged under gravity on its resting facet and recover its
+    /// gravity-free shape first (SPEC §4: Newton, the facet's nodes fixed on the table), then
+    /// pick that shape up (default: false — the mesh is the gravity-free shape).
+    pub rest_shape: bool,
     /// Levels of local refinement (longest-edge bisection, each halving the edge length) of
     /// the surface tets near the fingertips' paths, so that a contact patch spans more nodes
     /// (default: 0, the mesh as given).
@@ -127,6 +131,7 @@ impl Default for PickupSettings {
             orientation: None,
             lift_test_factor: 1.0,
             candidate_margin: None,
+            rest_shape: false,
             refine: 0,
             max_reruns: 3,
             keep_states: false,
@@ -404,6 +409,28 @@ impl PickupSetup {
         if rotated {
             rest::rotate_onto_table(&mut mesh, &rotation, com0);
         } else {
+            rest::drop_to_table(&mut mesh);
+        }
+        if settings.rest_shape {
+            // the facet's nodes rest on the table: they are the support of the sagged scan
+            let r = softgrasp_restshape::recover(
+                &mesh,
+                &material,
+                &facet.face_nodes,
+                &softgrasp_restshape::RestShapeSettings {
+                    analysis: false,
+                    ..Default::default()
+                },
+            )
+            .map_err(|e| GraspError::input(format!("rest_shape: {e}")))?;
+            if !r.status.converged() {
+                return Err(GraspError::input(format!(
+                    "rest_shape: the gravity-free shape recovery ended {:?} after {} iterations \
+                     (the object may be too soft for its weight; SPEC §4)",
+                    r.status, r.iterations
+                )));
+            }
+            mesh.nodes = r.rest_nodes;
             rest::drop_to_table(&mut mesh);
         }
         let com = center_of_mass(&mesh);

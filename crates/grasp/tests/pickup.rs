@@ -365,3 +365,30 @@ fn gross_slip_onset_in_a_lift_test_is_not_a_breakdown() {
         Some(LiftOutcome::GrossSlip { .. })
     )));
 }
+
+/// With `rest_shape`, the mesh is taken as a sagged scan on its resting facet: the recovered
+/// gravity-free shape is taller (gravity shortened it), keeps the facet on the table, and is
+/// picked up.
+#[test]
+fn rest_shape_recovers_a_taller_shape_and_picks_it_up() {
+    let mut s = PickupSettings::default();
+    let plain = PickupSetup::new(&s).unwrap();
+    s.rest_shape = true;
+    let rec = PickupSetup::new(&s).unwrap();
+    let top = |m: &softgrasp_mesh::TetMesh| m.nodes.iter().map(|p| p[2]).fold(0.0, f64::max);
+    assert!(
+        top(&rec.mesh) > top(&plain.mesh),
+        "{} vs {}",
+        top(&rec.mesh),
+        top(&plain.mesh)
+    );
+    assert!(rec
+        .rest
+        .facet
+        .triangle
+        .iter()
+        .all(|&n| rec.mesh.nodes[n][2] == 0.0));
+    let r = pickup::run(&rec, &s, &mut |_| {}).unwrap();
+    assert!(r.success, "{:?}", r.reason);
+    assert_spec(&r);
+}

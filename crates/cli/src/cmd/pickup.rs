@@ -83,6 +83,10 @@ pub struct Args {
         allow_negative_numbers = true
     )]
     pub orientation: Option<Vec<f64>>,
+    /// Treat the mesh as a sagged scan on its resting facet: recover the gravity-free shape
+    /// first (SPEC §4), then pick it up [off].
+    #[arg(long)]
+    pub rest_shape: bool,
     /// Write the JSON result here.
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -112,6 +116,7 @@ strain_measure = "fingertip" # or "element" (docs/commands/pickup.md)    [finger
 lift_height = 0.005        # m                                           [0.005]
 # rest_facet = 0           # stability rank of the resting facet         [keep, else 0]
 # refine = 1               # levels of local refinement near the fingertips [0]
+# rest_shape = true        # the mesh is a sagged scan: recover its gravity-free shape first [false]
 
 [body]
 object = "orange"          # tomato | orange | steamed-bun | football    [tomato]
@@ -181,6 +186,9 @@ fn settings_from(a: &Args) -> anyhow::Result<PickupSettings> {
     if let Some(o) = &a.orientation {
         s.orientation = Some([o[0], o[1], o[2]]);
         s.rest_facet = None;
+    }
+    if a.rest_shape {
+        s.rest_shape = true;
     }
     s.keep_states = a.out.is_some();
     s.validate()?;
