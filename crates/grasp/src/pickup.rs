@@ -530,7 +530,7 @@ impl PickupSetup {
             .collect();
         // Rigid checks on the undeformed body (Algorithm 2 step 2): the contact normal of the
         // rigid object is its inward surface normal at the first-touch node.
-        let contact_of = |node: usize, _c: Vector3<f64>, mu: f64| {
+        let contact_of = |node: usize, mu: f64| {
             let x = v3(mesh.nodes[node]);
             let o = bnd.normal_of(node).unwrap_or([0.0, 0.0, 1.0]);
             let n = -v3(o);
@@ -540,8 +540,8 @@ impl PickupSetup {
                 mu,
             }
         };
-        let f0 = contact_of(n0, c0, mu_finger);
-        let f1 = contact_of(n1, c1, mu_finger);
+        let f0 = contact_of(n0, mu_finger);
+        let f1 = contact_of(n1, mu_finger);
         let mut contacts = vec![f0, f1];
         for &k in &facet.triangle {
             contacts.push(softgrasp_rigid::Contact3 {
@@ -552,7 +552,7 @@ impl PickupSetup {
         }
         let model = softgrasp_rigid::GraspModel::spatial(&contacts)?.with_torque_length(size)?;
         let fc = softgrasp_rigid::force_closure(&model, &Default::default())?;
-        let mass = weight / objects_g();
+        let mass = weight / crate::objects::G;
         let hold = softgrasp_rigid::least_squeeze_force(
             &[f0, f1],
             mass,
@@ -664,10 +664,6 @@ fn mean_boundary_edge(mesh: &TetMesh, faces: &[[usize; 3]]) -> f64 {
         }
     }
     s / (3 * faces.len()).max(1) as f64
-}
-
-fn objects_g() -> f64 {
-    crate::objects::G
 }
 
 /// Why a pickup failed.

@@ -248,6 +248,15 @@ impl Chart for SurfaceView {
         }
         items.sort_by(|a, b| a.0.total_cmp(&b.0));
         let dot_r = ((w_px.min(h_px)) / 160.0).max(2.0) as i32;
+        // a triangle in pixels
+        let screen = |f: &[[f64; 3]; 3]| -> Vec<(i32, i32)> {
+            f.iter()
+                .map(|p| {
+                    let (x, y, _) = proj(*p);
+                    px(x, y)
+                })
+                .collect()
+        };
         for (_, it) in &items {
             match *it {
                 Item::Face(i) => {
@@ -256,13 +265,7 @@ impl Chart for SurfaceView {
                     let shade = 0.35 + 0.65 * dot(n, light).abs();
                     let (r, g, b) = colormap((self.values[i] - vmin) / span);
                     let s = |c: u8| (c as f64 * shade).round().clamp(0.0, 255.0) as u8;
-                    let pts: Vec<(i32, i32)> = f
-                        .iter()
-                        .map(|p| {
-                            let (x, y, _) = proj(*p);
-                            px(x, y)
-                        })
-                        .collect();
+                    let pts = screen(&f);
                     root.draw(&Polygon::new(pts, RGBColor(s(r), s(g), s(b)).filled()))
                         .map_err(e)?;
                 }
@@ -270,13 +273,7 @@ impl Chart for SurfaceView {
                     let f = balls[i];
                     let n = unit(cross(sub(f[1], f[0]), sub(f[2], f[0])));
                     let g = (110.0 + 120.0 * dot(n, light).abs()).round() as u8;
-                    let pts: Vec<(i32, i32)> = f
-                        .iter()
-                        .map(|p| {
-                            let (x, y, _) = proj(*p);
-                            px(x, y)
-                        })
-                        .collect();
+                    let pts = screen(&f);
                     root.draw(&Polygon::new(
                         pts,
                         RGBColor(g, g, g.saturating_add(10)).filled(),
