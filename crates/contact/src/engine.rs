@@ -34,6 +34,13 @@ use crate::obstacle::Obstacle;
 pub use crate::obstacle::Role;
 use crate::ContactError;
 
+mod increment;
+
+/// Whether the engine's debug trace is on (`SOFTGRASP_CONTACT_DEBUG`).
+fn debug_on() -> bool {
+    std::env::var_os("SOFTGRASP_CONTACT_DEBUG").is_some()
+}
+
 /// Contact mode of a candidate node.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(tag = "mode", rename_all = "snake_case")]
@@ -90,6 +97,12 @@ pub struct Energy {
     pub strain_energy_start: f64,
     /// Smallest dissipation of a single segment (J); negative beyond round-off is a bug.
     pub min_segment_dissipation: f64,
+    /// Energy released by finite increments beyond their trapezoidal path work (J): where no
+    /// quasi-static continuation exists the state jumps to the nearest equilibrium and the
+    /// strain energy it releases is lost (in reality to friction and damping during the
+    /// snap). ≥ 0: a negative value (energy gained) counts as an energy-balance error.
+    #[serde(default)]
+    pub snap_dissipation: f64,
 }
 
 /// A quasi-static state of the body and its contacts.
@@ -223,6 +236,17 @@ pub struct Settings {
     pub homotopy_fallback: bool,
     /// Keep a copy of the state after every segment with an event (default: false).
     pub record_states: bool,
+    /// Where the event-driven stepper finds no consistent mode set (a mode-search cycle, or
+    /// no step accepted at all), take one finite increment with every contact's mode an
+    /// unknown (Alart–Curnier semismooth Newton, see `engine/increment.rs`) instead of
+    /// stopping with a breakdown (default: true).
+    pub incremental_fallback: bool,
+    /// First length of such an increment, as a fraction of the stage length (default: 1e-3);
+    /// doubled after each accepted increment in a row, quartered after a failed one.
+    pub increment_fraction: f64,
+    /// Smallest increment tried, as a fraction of the stage length, before the stage stops
+    /// with `CorrectorFailed` (default: 1e-7).
+    pub min_increment_fraction: f64,
 }
 
 impl Default for Settings {
@@ -239,6 +263,9 @@ impl Default for Settings {
             max_direction_iterations: 30,
             homotopy_fallback: true,
             record_states: false,
+            incremental_fallback: true,
+            increment_fraction: 1e-3,
+            min_increment_fraction: 1e-7,
         }
     }
 }
@@ -260,6 +287,17 @@ impl Settings {
             return bad(format!(
                 "max_slip_turn = {} must be > 0",
                 self.max_slip_turn
+            ));
+        }
+        if !(self.increment_fraction > 0.0
+            && self.increment_fraction <= 1.0
+            && self.min_increment_fraction > 0.0
+            && self.min_increment_fraction <= self.increment_fraction)
+        {
+            return bad(format!(
+                "increment_fraction = {} and min_increment_fraction = {} must satisfy \
+                 0 < min_increment_fraction ≤ increment_fraction ≤ 1",
+                self.increment_fraction, self.min_increment_fraction
             ));
         }
         if self.max_events == 0
@@ -381,8 +419,23 @@ pub struct StageResult<const D: usize> {
     /// then shortened).
     #[serde(default)]
     pub homotopy_failures: usize,
+    /// Finite increments taken where the event-driven stepper found no consistent mode set
+    /// (`Settings::incremental_fallback`); their events are located only to within the
+    /// increment.
+    #[serde(default)]
+    pub increments: usize,
     /// States after segments with events (when `Settings::record_states`).
     pub states: Vec<State<D>>,
+}
+
+/// Internal: what the incremental fallback of a stage gave.
+enum IncrementOutcome<const D: usize> {
+    /// An increment converged: its end state.
+    Accepted(Box<State<D>>),
+    /// No equilibrium continues the path (a limit point on a mechanism).
+    Limit,
+    /// No increment converged, for no physical reason found.
+    Failed,
 }
 
 /// Internal: one constraint row.
@@ -997,7 +1050,7 @@ impl<const D: usize> Engine<D> {
         let x = if !singular {
             Mat::<f64>::from_fn(n, 1, |i, _| ys[i] * scale[i])
         } else {
-            if std::env::var_os("SOFTGRASP_CONTACT_DEBUG").is_some() {
+            if debug_on() {
                 eprintln!("   dense solve: singular ({n} rows, pivot ratio {ratio:e}), SVD");
             }
             let svd = a_mat.thin_svd().map_err(|_| SolveFail::Inconsistent)?;
@@ -1182,7 +1235,7 @@ impl<const D: usize> Engine<D> {
         let (sol, last_step) =
             self.solve_dirs(st, None, &mut geom, &dir_nodes, &omega_nodes, stage, solves)?;
         if last_step > 1e-6 {
-            if std::env::var_os("SOFTGRASP_CONTACT_DEBUG").is_some() {
+            if debug_on() {
                 eprintln!(
                     "   rate problem: direction Newton failed (last step {last_step:e}; {} fresh, {} turning)",
                     dir_nodes.len(),
@@ -1837,7 +1890,7 @@ impl<const D: usize> Engine<D> {
                     }
                 }
             }
-            if std::env::var_os("SOFTGRASP_CONTACT_DEBUG").is_some() {
+            if debug_on() {
                 let na = st.contacts.iter().filter(|c| c.mode != Mode::Free).count();
                 let ns = st
                     .contacts
@@ -2201,7 +2254,7 @@ impl<const D: usize> Engine<D> {
                     Err(_) => return None,
                 };
             if dstep > 1e-6 {
-                if std::env::var_os("SOFTGRASP_CONTACT_DEBUG").is_some() {
+                if debug_on() {
                     eprintln!("   direction Newton: last step {dstep:e}");
                 }
                 return None;
@@ -2242,7 +2295,7 @@ impl<const D: usize> Engine<D> {
             }
         }
         if !converged {
-            if std::env::var_os("SOFTGRASP_CONTACT_DEBUG").is_some() {
+            if debug_on() {
                 eprintln!("   geometry iteration did not converge");
             }
             return None;
@@ -2287,7 +2340,7 @@ impl<const D: usize> Engine<D> {
             }
             let t1 = s1.contacts[a].slip_dir;
             if w.dot(&t1) < 0.0 {
-                if std::env::var_os("SOFTGRASP_CONTACT_DEBUG").is_some() {
+                if debug_on() {
                     eprintln!(
                         "   slip against its direction at node {}",
                         self.body.nodes[a]
@@ -2299,7 +2352,7 @@ impl<const D: usize> Engine<D> {
             let fresh =
                 st.contacts[a].force.norm() <= self.settings.force_tol * self.force_scale(st);
             if !fresh && angle(&t1, &t0) * friction_force(a) > self.settings.max_slip_turn * fmax {
-                if std::env::var_os("SOFTGRASP_CONTACT_DEBUG").is_some() {
+                if debug_on() {
                     eprintln!(
                         "   slip direction of node {} turns by {:e}",
                         self.body.nodes[a],
@@ -2408,7 +2461,12 @@ impl<const D: usize> Engine<D> {
         }
         let mut seg_d = 0.0;
         for a in 0..s0.contacts.len() {
-            let Some(k) = s0.contacts[a].mode.obstacle() else {
+            // Active at either end (an increment may make or break contacts within it).
+            let Some(k) = s0.contacts[a]
+                .mode
+                .obstacle()
+                .or_else(|| s1.contacts[a].mode.obstacle())
+            else {
                 continue;
             };
             let st3 = [s0, smid, &*s1];
@@ -2463,10 +2521,96 @@ impl<const D: usize> Engine<D> {
         let t_end = st.param + stage.length.max(0.0);
         let eps_t = 1e-13 * (1.0 + t_end.abs());
         let mut stuck = 0usize;
+        let mut increments = 0usize;
+        let mut inc_h = self.settings.increment_fraction * stage.length;
+        // Modes of the last accepted state, restored before an increment (the mode search
+        // and the stuck handler switch modes without moving the state).
+        let mut accepted_contacts = st.contacts.clone();
+        let mut accepted_events = 0usize;
         let hom0 = (
             self.homotopy_count.0.load(Ordering::Relaxed),
             self.homotopy_count.1.load(Ordering::Relaxed),
         );
+        // One finite increment from the last accepted state with every mode an unknown.
+        let mut try_increment = |st: &mut State<D>,
+                                 events: &mut Vec<Event>,
+                                 solves: &mut usize,
+                                 accepted_contacts: &[NodeContact<D>],
+                                 accepted_events: usize|
+         -> IncrementOutcome<D> {
+            if !self.settings.incremental_fallback || stage.length <= 0.0 {
+                return IncrementOutcome::Failed;
+            }
+            st.contacts = accepted_contacts.to_vec();
+            events.truncate(accepted_events);
+            let h_min = self.settings.min_increment_fraction * stage.length;
+            let mut h = inc_h.min(t_end - st.param);
+            let mut stalls: Vec<(f64, increment::Stall)> = Vec::new();
+            while h >= h_min.min(t_end - st.param) && h > 0.0 {
+                match self.increment(st, stage, h, solves) {
+                    Ok(inc) => {
+                        if debug_on() {
+                            eprintln!(
+                                "increment t={:.6e} h={h:.3e}: {} events",
+                                st.param,
+                                inc.events.len()
+                            );
+                        }
+                        events.extend(inc.events);
+                        inc_h = (2.0 * h).min(0.05 * stage.length);
+                        return IncrementOutcome::Accepted(Box::new(inc.state));
+                    }
+                    Err(stall) => stalls.push((h, stall)),
+                }
+                h *= 0.25;
+            }
+            inc_h = (0.25 * inc_h).max(h_min);
+            // A limit point: at every small increment the Newton stalls with the load
+            // unbalanced and a residual in proportion to the increment (the load beyond the
+            // start state that the contacts cannot carry), so no equilibrium continues the path.
+            let limit = stalls.len() >= 3
+                && stalls[stalls.len() - 3..]
+                    .windows(2)
+                    .all(|w| match (w[0].1, w[1].1) {
+                        (
+                            increment::Stall::Stalled {
+                                residual: r0,
+                                unbalanced: true,
+                            },
+                            increment::Stall::Stalled {
+                                residual: r1,
+                                unbalanced: true,
+                            },
+                        ) => {
+                            let ratio = (r0 / r1) / (w[0].0 / w[1].0);
+                            r1 > 0.0 && (0.5..=2.0).contains(&ratio)
+                        }
+                        _ => false,
+                    });
+            if limit {
+                return IncrementOutcome::Limit;
+            }
+            // No equilibrium within a small increment and no mechanism: the path jumps (a
+            // snap). Longer increments reach past it to the next equilibrium; the energy the
+            // jump releases is booked as `Energy::snap_dissipation`.
+            let mut h = 4.0 * self.settings.increment_fraction * stage.length;
+            let h_max = t_end - st.param;
+            while h < 4.0 * h_max {
+                if let Ok(inc) = self.increment(st, stage, h.min(h_max), solves) {
+                    if debug_on() {
+                        eprintln!(
+                            "increment (jump) t={:.6e} h={h:.3e}: {} events",
+                            st.param,
+                            inc.events.len()
+                        );
+                    }
+                    events.extend(inc.events);
+                    return IncrementOutcome::Accepted(Box::new(inc.state));
+                }
+                h *= 4.0;
+            }
+            IncrementOutcome::Failed
+        };
         let status = loop {
             if events.len() >= self.settings.max_events {
                 break Status::MaxEvents { param: st.param };
@@ -2474,6 +2618,36 @@ impl<const D: usize> Engine<D> {
             let n_ev = events.len();
             let rates = match self.mode_search(st, stage, &mut events, &mut solves) {
                 Ok(r) => r,
+                Err(Status::ModeSearchFailed { param }) => {
+                    match try_increment(
+                        st,
+                        &mut events,
+                        &mut solves,
+                        &accepted_contacts,
+                        accepted_events,
+                    ) {
+                        IncrementOutcome::Accepted(s1) => {
+                            *st = *s1;
+                            increments += 1;
+                            segments += 1;
+                            stuck = 0;
+                            worst = worst_of(worst, self.invariants(st));
+                            accepted_contacts = st.contacts.clone();
+                            accepted_events = events.len();
+                            if self.settings.record_states {
+                                states.push(st.clone());
+                            }
+                            continue;
+                        }
+                        IncrementOutcome::Limit => {
+                            break Status::Unsupported {
+                                would: Would::Slide,
+                                param,
+                            }
+                        }
+                        IncrementOutcome::Failed => break Status::ModeSearchFailed { param },
+                    }
+                }
                 Err(s) => break s,
             };
             if let Some(stat) = self.gross_slip(st, stage) {
@@ -2488,7 +2662,7 @@ impl<const D: usize> Engine<D> {
                 .min(self.settings.max_step)
                 .min(self.turn_step(st, &rates, stage));
             let accepted = self.locate(st, &rates, stage, h_full, &mut solves);
-            if std::env::var_os("SOFTGRASP_CONTACT_DEBUG").is_some() {
+            if debug_on() {
                 eprintln!(
                     "step: predicted event {h_ev:.3e}, tried {h_full:.3e}, accepted {:?}",
                     accepted.as_ref().map(|s| s.param - st.param)
@@ -2521,61 +2695,52 @@ impl<const D: usize> Engine<D> {
                     stuck = 0;
                     let inv = self.invariants(st);
                     worst = worst_of(worst, inv);
+                    accepted_contacts = st.contacts.clone();
+                    accepted_events = events.len();
                     if self.settings.record_states && events.len() > n_ev {
                         states.push(st.clone());
                     }
                 }
                 None => {
-                    // Zero-length progress: force the most violated node of a tiny step to switch.
+                    // Zero-length progress: force the most violated node of a tiny step to
+                    // switch; where that finds nothing to switch, or keeps going round, take
+                    // an increment with all modes unknown.
                     stuck += 1;
-                    if stuck > 20 {
-                        break Status::CorrectorFailed { param: st.param };
-                    }
-                    let h_try = (1e-9 * (t_end - st.param)).max(eps_t);
-                    let probe = self.correct(st, &rates, stage, h_try, None, &mut solves);
-                    let Some(p) = probe else {
-                        break Status::CorrectorFailed { param: st.param };
+                    let switched = if stuck > 20 {
+                        false
+                    } else {
+                        self.stuck_switch(st, &rates, stage, t_end, eps_t, &mut events, &mut solves)
                     };
-                    let (wv, a, kind, wval) = self.worst_violation(&p);
-                    if std::env::var_os("SOFTGRASP_CONTACT_DEBUG").is_some() && a != usize::MAX {
-                        eprintln!(
-                            "   stuck: worst violation {wv:e} (value {wval:e}) kind {kind} at node {} mode {:?}, probe h = {h_try:e}",
-                            self.body.nodes[a], st.contacts[a].mode
-                        );
-                    }
-                    if a == usize::MAX {
-                        break Status::CorrectorFailed { param: st.param };
-                    }
-                    match (kind, st.contacts[a].mode) {
-                        (0, Mode::Free) => {
-                            if let Some(k) = self.touching(st, a, 10.0 * self.settings.gap_tol) {
-                                self.activate(st, a, k, None);
-                                events.push(self.event(st, EventKind::A, a, k));
-                            } else {
-                                break Status::CorrectorFailed { param: st.param };
+                    if !switched {
+                        match try_increment(
+                            st,
+                            &mut events,
+                            &mut solves,
+                            &accepted_contacts,
+                            accepted_events,
+                        ) {
+                            IncrementOutcome::Accepted(s1) => {
+                                *st = *s1;
+                                increments += 1;
+                                segments += 1;
+                                stuck = 0;
+                                worst = worst_of(worst, self.invariants(st));
+                                accepted_contacts = st.contacts.clone();
+                                accepted_events = events.len();
+                                if self.settings.record_states {
+                                    states.push(st.clone());
+                                }
+                            }
+                            IncrementOutcome::Limit => {
+                                break Status::Unsupported {
+                                    would: Would::Slide,
+                                    param: st.param,
+                                }
+                            }
+                            IncrementOutcome::Failed => {
+                                break Status::CorrectorFailed { param: st.param }
                             }
                         }
-                        (1, m) => {
-                            let k = m.obstacle().unwrap_or(0);
-                            let c = &mut st.contacts[a];
-                            c.mode = Mode::Free;
-                            c.force = SVector::zeros();
-                            events.push(self.event(st, EventKind::B, a, k));
-                        }
-                        (2, Mode::Stick { obstacle: k }) => {
-                            let n = self.active_normal(st, a, k);
-                            let rt = tangential(&st.contacts[a].force, &n);
-                            let dir = if rt.norm() > 0.0 {
-                                -rt / rt.norm()
-                            } else {
-                                SVector::zeros()
-                            };
-                            let c = &mut st.contacts[a];
-                            c.mode = Mode::Slip { obstacle: k };
-                            c.slip_dir = dir;
-                            events.push(self.event(st, EventKind::C, a, k));
-                        }
-                        _ => break Status::CorrectorFailed { param: st.param },
                     }
                 }
             }
@@ -2588,8 +2753,70 @@ impl<const D: usize> Engine<D> {
             worst,
             homotopy_fallbacks: self.homotopy_count.0.load(Ordering::Relaxed) - hom0.0,
             homotopy_failures: self.homotopy_count.1.load(Ordering::Relaxed) - hom0.1,
+            increments,
             states,
         }
+    }
+
+    /// The stuck handler: probes a tiny step and switches the most violated node of it
+    /// (A at a touching free node, B at a pulling contact, C at a stick node outside its
+    /// cone); `false` when there is nothing it can switch.
+    fn stuck_switch(
+        &self,
+        st: &mut State<D>,
+        rates: &Sol<D>,
+        stage: &Stage<D>,
+        t_end: f64,
+        eps_t: f64,
+        events: &mut Vec<Event>,
+        solves: &mut usize,
+    ) -> bool {
+        let h_try = (1e-9 * (t_end - st.param)).max(eps_t);
+        let Some(p) = self.correct(st, rates, stage, h_try, None, solves) else {
+            return false;
+        };
+        let (wv, a, kind, wval) = self.worst_violation(&p);
+        if debug_on() && a != usize::MAX {
+            eprintln!(
+                "   stuck: worst violation {wv:e} (value {wval:e}) kind {kind} at node {} mode {:?}, probe h = {h_try:e}",
+                self.body.nodes[a], st.contacts[a].mode
+            );
+        }
+        if a == usize::MAX {
+            return false;
+        }
+        match (kind, st.contacts[a].mode) {
+            (0, Mode::Free) => {
+                let Some(k) = self.touching(st, a, 10.0 * self.settings.gap_tol) else {
+                    return false;
+                };
+                self.activate(st, a, k, None);
+                events.push(self.event(st, EventKind::A, a, k));
+            }
+            (1, m) => {
+                let k = m.obstacle().unwrap_or(0);
+                let c = &mut st.contacts[a];
+                c.mode = Mode::Free;
+                c.force = SVector::zeros();
+                c.slip_dir = SVector::zeros();
+                events.push(self.event(st, EventKind::B, a, k));
+            }
+            (2, Mode::Stick { obstacle: k }) => {
+                let n = self.active_normal(st, a, k);
+                let rt = tangential(&st.contacts[a].force, &n);
+                let dir = if rt.norm() > 0.0 {
+                    -rt / rt.norm()
+                } else {
+                    SVector::zeros()
+                };
+                let c = &mut st.contacts[a];
+                c.mode = Mode::Slip { obstacle: k };
+                c.slip_dir = dir;
+                events.push(self.event(st, EventKind::C, a, k));
+            }
+            _ => return false,
+        }
+        true
     }
 
     /// Steps from `st` by at most `h_full` with fixed modes, stopping exactly (to tolerance)
@@ -2630,7 +2857,7 @@ impl<const D: usize> Engine<D> {
                 _ => None,
             };
             let Some(s1) = self.correct(st, rates, stage, h, guess, solves) else {
-                if std::env::var_os("SOFTGRASP_CONTACT_DEBUG").is_some() {
+                if debug_on() {
                     eprintln!("   corrector failed at h = {h:.3e}");
                 }
                 hi = h;
@@ -2824,7 +3051,9 @@ impl<const D: usize> Engine<D> {
             resultant,
             cone,
             penetration: pen.max(0.0),
-            energy: (w - du - e.dissipation).abs() / scale,
+            energy: ((w - du - e.dissipation - e.snap_dissipation).abs()
+                + (-e.snap_dissipation).max(0.0))
+                / scale,
             dissipation: e.dissipation,
             strain_energy: u_now,
         }

@@ -189,6 +189,10 @@ pub struct StageSummary {
     pub segments: usize,
     /// Dense saddle-point solves.
     pub solves: usize,
+    /// Finite increments taken where no consistent mode set was found
+    /// ([`crate::StageResult::increments`]).
+    #[serde(default)]
+    pub increments: usize,
     /// Worst invariants over the stage.
     pub worst: Invariants,
 }
@@ -325,6 +329,7 @@ impl<const D: usize> ContactProblem<D> {
                     events: r.events.len(),
                     segments: r.segments,
                     solves: r.solves,
+                    increments: r.increments,
                     worst: r.worst,
                 });
                 events.extend(r.events);

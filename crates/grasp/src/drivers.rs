@@ -27,6 +27,8 @@ pub struct Run<const D: usize> {
     pub worst: Invariants,
     /// Homotopy fallbacks used so far (slip-angle solves Newton could not do).
     pub homotopy_fallbacks: usize,
+    /// Finite increments taken so far where the engine found no consistent mode set.
+    pub increments: usize,
 }
 
 impl<const D: usize> Run<D> {
@@ -42,6 +44,7 @@ impl<const D: usize> Run<D> {
             events: Vec::new(),
             worst,
             homotopy_fallbacks: 0,
+            increments: 0,
         }
     }
 
@@ -53,6 +56,7 @@ impl<const D: usize> Run<D> {
             self.events.extend(r.events.iter().cloned());
             self.worst = softgrasp_contact::engine::worst_of(self.worst, r.worst);
             self.homotopy_fallbacks += r.homotopy_fallbacks;
+            self.increments += r.increments;
         }
         Ok(r)
     }

@@ -845,6 +845,9 @@ pub struct PickupResult {
     pub reruns: usize,
     /// Homotopy fallbacks of the slip-angle solves (main path).
     pub homotopy_fallbacks: usize,
+    /// Finite increments with every contact mode an unknown, taken where the event-driven
+    /// stepper found no consistent mode set (main path; events located to within them).
+    pub increments: usize,
     /// Wall-clock time of the pickup, s (not in `results`, which is deterministic: the CLI
     /// writes it under `timing`).
     #[serde(skip)]
@@ -1072,6 +1075,7 @@ fn attempt(
         radius: settings.radius,
         reruns: 0,
         homotopy_fallbacks: 0,
+        increments: 0,
         time_s: 0.0,
         snapshots: vec![],
         problem: None,
@@ -1128,6 +1132,7 @@ fn attempt(
             }
             result.invariants = run.worst;
             result.homotopy_fallbacks = run.homotopy_fallbacks;
+            result.increments = run.increments;
             Box::new(result)
         };
     if !r.status.completed() {

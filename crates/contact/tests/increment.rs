@@ -1,0 +1,212 @@
+//! The finite increment with every contact mode an unknown (Alart–Curnier semismooth Newton):
+//! against the event-driven path where both apply, and on the breakdowns it replaces.
+mod support;
+use support::*;
+
+use softgrasp_contact::{
+    AnyProblem, Engine, Mode, Obstacle, Role, Settings, Shape, Stage, State, Status,
+};
+use softgrasp_fem::Material;
+
+fn table(mu: f64) -> Obstacle<3> {
+    Obstacle {
+        name: "table".into(),
+        shape: Shape::Plane {
+            point: v3(0.0, 0.0, 0.0),
+            normal: v3(0.0, 0.0, 1.0),
+        },
+        friction: mu,
+        role: Role::Table,
+    }
+}
+
+/// A floating 4 × 4 × 2 cm block standing on four corner feet on the table, gravity tilted by
+/// θ in the x–z plane (as in the verification suite's incline test).
+fn block(theta: f64, mu: f64, settings: Settings) -> Engine<3> {
+    let xs: Vec<f64> = (0..=4).map(|i| 0.01 * i as f64).collect();
+    let zs: Vec<f64> = (0..=2).map(|i| 0.01 * i as f64).collect();
+    let mut mesh = box_tets(&xs, &xs, &zs);
+    for p in mesh.nodes.iter_mut() {
+        let corner = (p[0] == 0.0 || p[0] == 0.04) && (p[1] == 0.0 || p[1] == 0.04);
+        if p[2] == 0.0 && !corner {
+            p[2] = 0.001;
+        }
+    }
+    let mat = Material::new(1e6, 0.3, 1000.0).unwrap();
+    let g = [9.8 * theta.sin(), 0.0, -9.8 * theta.cos()];
+    let body = body_from_mesh(&mesh, &mat, g, |_| [false; 3], |x| x[2] <= 0.001);
+    Engine::new(body.condense().unwrap(), vec![table(mu)], settings).unwrap()
+}
+
+fn max_force_diff(a: &State<3>, b: &State<3>) -> (f64, f64) {
+    let fs = a.contacts.iter().fold(0.0f64, |m, c| m.max(c.force.amax()));
+    let df = a
+        .contacts
+        .iter()
+        .zip(&b.contacts)
+        .fold(0.0f64, |m, (x, y)| m.max((x.force - y.force).amax()));
+    (df, fs)
+}
+
+/// Below atan μ the block sticks on its feet under proportional loading, a linear problem:
+/// one increment, and four, land on the event-driven state (forces to 1e-9), with the same
+/// modes and the invariants of SPEC §7.
+#[test]
+fn sticking_block_one_increment_equals_the_event_path() {
+    let eng = block(0.2, 0.5, Settings::default());
+    let mut st_e = eng.initial_state();
+    eng.reset_energy(&mut st_e);
+    let r_e = eng.run_stage(&mut st_e, &Stage::load(1.0));
+    assert_eq!(r_e.status, Status::Completed);
+    assert_eq!(r_e.increments, 0, "the event path needs no increment here");
+    for n in [1, 4] {
+        let mut st_i = eng.initial_state();
+        eng.reset_energy(&mut st_i);
+        let r_i = eng.run_stage_incremental(&mut st_i, &Stage::load(1.0), n);
+        assert_eq!(r_i.status, Status::Completed, "{n} increments");
+        assert_eq!(r_i.increments, n);
+        assert_invariants(&r_i.worst, "incremental settle");
+        let modes = |s: &State<3>| s.contacts.iter().map(|c| c.mode).collect::<Vec<_>>();
+        assert_eq!(modes(&st_e), modes(&st_i), "{n} increments");
+        let (df, fs) = max_force_diff(&st_e, &st_i);
+        assert!(df <= 1e-9 * fs, "{n} increments: |ΔR| {df:e} of {fs:e}");
+        // The feet carry the weight: 4 A events, logged in the first increment.
+        assert_eq!(r_i.events.len(), 4);
+        assert!(r_i.events.iter().all(|e| e.param == r_i.events[0].param));
+    }
+}
+
+/// Beyond atan μ there is no equilibrium on the table: the event path reports the slide; an
+/// increment has no solution and says so (never a "completed" state off equilibrium).
+#[test]
+fn sliding_block_has_no_increment() {
+    let eng = block(0.7, 0.5, Settings::default());
+    let mut st = eng.initial_state();
+    eng.reset_energy(&mut st);
+    let r = eng.run_stage_incremental(&mut st, &Stage::load(1.0), 2);
+    assert!(
+        matches!(r.status, Status::CorrectorFailed { .. }),
+        "{:?}",
+        r.status
+    );
+    let mut st = eng.initial_state();
+    let r = eng.run_stage(&mut st, &Stage::load(1.0));
+    assert!(
+        matches!(r.status, Status::Unsupported { .. }),
+        "{:?}",
+        r.status
+    );
+}
+
+/// Frictional drag of a sphere on an indented block (half model with a symmetry plane: fixed
+/// candidate dofs) into partial slip, a path-dependent problem: the incremental path, with 2
+/// to 32 increments, ends in the event-driven path's modes with its tangential force to 1e-4
+/// (both are first-order accurate in the slip direction's turn: the event path's own error
+/// is of that order, see docs/contact.md), meets the invariants at every increment, and
+/// releases no spurious snap energy on this smooth path.
+#[test]
+fn incremental_drag_agrees_with_the_event_path() {
+    let (r, a_t) = (0.05, 0.005);
+    let delta = a_t * a_t / r;
+    let h0 = a_t / 3.0;
+    let l = 8.0 * a_t;
+    let xs = graded_sym(h0, 5, 1.6, l);
+    let ys = graded(h0, 5, 1.6, l);
+    let zs: Vec<f64> = graded(h0, 5, 1.6, l).iter().rev().map(|z| -z).collect();
+    let mesh = box_tets(&xs, &ys, &zs);
+    let mat = Material::new(1e5, 0.3, 1000.0).unwrap();
+    let body = body_from_mesh(
+        &mesh,
+        &mat,
+        [0.0; 3],
+        |x| {
+            if x[2] <= -l + 1e-12 {
+                [true; 3]
+            } else {
+                [false, x[1] == 0.0, false]
+            }
+        },
+        |x| x[2] == 0.0 && (x[0] * x[0] + x[1] * x[1]).sqrt() <= 1.5 * a_t,
+    );
+    let mut eng = Engine::new(
+        body.condense().unwrap(),
+        vec![indenter(r)],
+        Settings::default(),
+    )
+    .unwrap();
+    let mut st0 = eng.initial_state();
+    eng.reset_energy(&mut st0);
+    let press = Stage::translate(vec![v3(0.0, 0.0, -1.0)], delta);
+    let r1 = eng.run_stage(&mut st0, &press);
+    assert_eq!(r1.status, Status::Completed);
+    // The frictionless indentation is path independent: 3 increments land on it too.
+    let mut st_p = eng.initial_state();
+    eng.reset_energy(&mut st_p);
+    let rp = eng.run_stage_incremental(&mut st_p, &press, 3);
+    assert_eq!(rp.status, Status::Completed);
+    let (df, fs) = max_force_diff(&st0, &st_p);
+    assert!(df <= 1e-8 * fs, "indentation: |ΔR| {df:e} of {fs:e}");
+    eng.set_friction(0, 0.3, &mut st0).unwrap();
+    let drag = Stage::translate(vec![v3(1.0, 0.0, 0.0)], 4e-5);
+    let mut st_e = st0.clone();
+    let r_e = eng.run_stage(&mut st_e, &drag);
+    assert_eq!(r_e.status, Status::Completed);
+    let q_e = eng.obstacle_force(&st_e, 0)[0];
+    for n in [2, 8, 32] {
+        let mut st_i = st0.clone();
+        let r_i = eng.run_stage_incremental(&mut st_i, &drag, n);
+        assert_eq!(r_i.status, Status::Completed, "{n} increments");
+        assert_invariants(&r_i.worst, "incremental drag");
+        let q_i = eng.obstacle_force(&st_i, 0)[0];
+        let n_slip = st_i
+            .contacts
+            .iter()
+            .filter(|c| matches!(c.mode, Mode::Slip { .. }))
+            .count();
+        let n_stick = st_i
+            .contacts
+            .iter()
+            .filter(|c| matches!(c.mode, Mode::Stick { .. }))
+            .count();
+        eprintln!("{n} increments: Q {q_i:e} vs {q_e:e}, stick {n_stick}, slip {n_slip}");
+        assert!(n_slip > 0 && n_stick > 0, "partial slip expected");
+        let modes = |s: &State<3>| s.contacts.iter().map(|c| c.mode).collect::<Vec<_>>();
+        assert_eq!(modes(&st_i), modes(&st_e), "{n} increments: final modes");
+        let err = (q_i - q_e).abs() / q_e.abs();
+        assert!(
+            err < 1e-4,
+            "{n} increments: tangential force off by {err:e}"
+        );
+        let snap = st_i.energy.snap_dissipation - st0.energy.snap_dissipation;
+        let diss = st_i.energy.dissipation - st0.energy.dissipation;
+        assert!(
+            snap.abs() <= 1e-3 * diss,
+            "{n} increments: snap {snap:e} vs dissipation {diss:e}"
+        );
+    }
+}
+
+/// Replays a dumped stage that broke down before the increments (committed fixture).
+fn replay(name: &str) -> softgrasp_contact::RunResult<3> {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures")
+        .join(name);
+    let text = std::fs::read_to_string(&path).unwrap();
+    let AnyProblem::D3(p) = serde_json::from_str::<AnyProblem>(&text).unwrap() else {
+        panic!("3D fixture expected");
+    };
+    p.run().unwrap()
+}
+
+/// Regression (pickup sweep, football preset at a 14.5 mm edge, μ = 0.34, 15th squeeze
+/// step): a slipping table node whose slip reversed for every positive step ended the stage
+/// in `CorrectorFailed` at t = 1.00736; an increment takes it through, the stage completes,
+/// and every state meets the invariants.
+#[test]
+fn football_squeeze_breakdown_now_completes() {
+    let r = replay("football_squeeze_slip_reversal.json");
+    let last = r.stages.last().unwrap();
+    assert_eq!(last.status, Status::Completed, "{:?}", r.stages);
+    assert!(last.increments >= 1, "the increment is what carries it");
+    assert_invariants(&r.worst, "football squeeze");
+}
