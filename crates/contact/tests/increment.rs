@@ -210,3 +210,70 @@ fn football_squeeze_breakdown_now_completes() {
     assert!(last.increments >= 1, "the increment is what carries it");
     assert_invariants(&r.worst, "football squeeze");
 }
+
+/// Same physics, more candidates: the block's feet alone, or the feet plus every node of its
+/// top face (far from any obstacle), give the same settled forces to 1e-9 relative.
+#[test]
+fn far_away_candidates_do_not_change_the_settled_forces() {
+    let forces = |with_top: bool| {
+        let xs: Vec<f64> = (0..=4).map(|i| 0.01 * i as f64).collect();
+        let zs: Vec<f64> = (0..=2).map(|i| 0.01 * i as f64).collect();
+        let mut mesh = box_tets(&xs, &xs, &zs);
+        for p in mesh.nodes.iter_mut() {
+            let corner = (p[0] == 0.0 || p[0] == 0.04) && (p[1] == 0.0 || p[1] == 0.04);
+            if p[2] == 0.0 && !corner {
+                p[2] = 0.001;
+            }
+        }
+        let mat = Material::new(1e6, 0.3, 1000.0).unwrap();
+        let g = [9.8 * 0.2f64.sin(), 0.0, -9.8 * 0.2f64.cos()];
+        let body = body_from_mesh(
+            &mesh,
+            &mat,
+            g,
+            |_| [false; 3],
+            |x| x[2] <= 0.001 || (with_top && x[2] >= 0.02),
+        );
+        let eng = Engine::new(
+            body.condense().unwrap(),
+            vec![table(0.5)],
+            Settings::default(),
+        )
+        .unwrap();
+        let mut st = eng.initial_state();
+        eng.reset_energy(&mut st);
+        let r = eng.run_stage(&mut st, &Stage::load(1.0));
+        assert_eq!(r.status, Status::Completed);
+        assert_invariants(&r.worst, "settle");
+        let mut out: Vec<(usize, [f64; 3])> = eng
+            .body
+            .nodes
+            .iter()
+            .zip(&st.contacts)
+            .filter(|(_, c)| c.mode != Mode::Free)
+            .map(|(&n, c)| (n, [c.force[0], c.force[1], c.force[2]]))
+            .collect();
+        out.sort_by_key(|x| x.0);
+        out
+    };
+    let a = forces(false);
+    let b = forces(true);
+    assert_eq!(
+        a.iter().map(|x| x.0).collect::<Vec<_>>(),
+        b.iter().map(|x| x.0).collect::<Vec<_>>()
+    );
+    let fs = a.iter().fold(0.0f64, |m, x| {
+        m.max(x.1.iter().fold(0.0f64, |m, v| m.max(v.abs())))
+    });
+    for (x, y) in a.iter().zip(&b) {
+        for d in 0..3 {
+            assert!(
+                (x.1[d] - y.1[d]).abs() <= 1e-9 * fs,
+                "node {}: {:?} vs {:?}",
+                x.0,
+                x.1,
+                y.1
+            );
+        }
+    }
+}

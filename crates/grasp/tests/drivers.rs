@@ -219,3 +219,65 @@ fn scripted_moves_are_checked() {
     assert!(after.equilibrium <= 1e-12 && before.equilibrium <= 1e-12);
     assert!(run.eng.contact_sets(&run.st).table.is_empty());
 }
+
+/// Issue #11: a stuffed round mesh stands on ONE lowest node (its centre of mass off that
+/// node's vertical by round-off). Settled on the table as generated — without the pickup's
+/// resting facet — it must end physically: settled (completed, invariants) or `Unsupported`
+/// (the ball rolls/slides off its node); before the increments 16 of 20 preset refinements
+/// ended in `CorrectorFailed` or `ModeSearchFailed`.
+#[test]
+fn round_preset_on_its_lowest_node_settles_or_is_unsupported() {
+    for (name, edge) in [
+        ("orange", 0.0099),
+        ("orange", 0.00842),
+        ("orange", 0.00713),
+        ("tomato", 0.009),
+        ("tomato", 0.00765),
+        ("tomato", 0.00648),
+    ] {
+        let preset = softgrasp_grasp::objects::preset(name).unwrap();
+        let mesh = preset.mesh(Some(edge)).unwrap();
+        let zmin = mesh.nodes.iter().fold(f64::INFINITY, |m, p| m.min(p[2]));
+        let zmax = mesh
+            .nodes
+            .iter()
+            .fold(f64::NEG_INFINITY, |m, p| m.max(p[2]));
+        let candidates: Vec<usize> = (0..mesh.nodes.len())
+            .filter(|&i| mesh.nodes[i][2] <= zmin + 0.15 * (zmax - zmin))
+            .collect();
+        let table = Obstacle {
+            name: "table".into(),
+            shape: Shape::Plane {
+                point: v3(0.0, 0.0, zmin),
+                normal: v3(0.0, 0.0, 1.0),
+            },
+            friction: 0.5,
+            role: Role::Table,
+        };
+        let prob = ContactProblem {
+            body: BodySpec::Tet {
+                mesh,
+                material: preset.material,
+                gravity: [0.0, 0.0, -9.8],
+            },
+            fixed_dofs: vec![],
+            candidates,
+            obstacles: vec![table],
+            settings: Default::default(),
+            steps: vec![],
+        };
+        let mut run = Run::new(prob.engine().unwrap());
+        let r = drivers::settle(&mut run).unwrap();
+        eprintln!(
+            "{name} edge {edge}: {:?}, {} events, {} increments",
+            r.status,
+            r.events.len(),
+            r.increments
+        );
+        match r.status {
+            Status::Completed => assert_invariants(&r.worst, name),
+            Status::Unsupported { .. } => {}
+            other => panic!("{name} edge {edge}: breakdown {other:?}"),
+        }
+    }
+}
