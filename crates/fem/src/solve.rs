@@ -418,6 +418,22 @@ impl ReducedSystem {
     }
 
     fn load_values(&mut self, kval: &[f64]) -> Result<(), FemError> {
+        // An infinite or NaN entry is an overflow of the assembly (E × element size beyond
+        // f64), not a missing stiffness: name it as such.
+        if let Some(p) = kval.iter().position(|v| !v.is_finite()) {
+            let col_ptr = &self.pattern_col_ptr;
+            let col = col_ptr.partition_point(|&c| c <= p) - 1;
+            return Err(FemError::InvalidInput {
+                reason: format!(
+                    "the stiffness overflows: entry {} at node {} axis {} is not finite; \
+                     the Young's modulus (× the element size) is beyond double precision \
+                     (about 1.8e308), use a smaller modulus or other units",
+                    kval[p],
+                    col / self.fixed.dim,
+                    col % self.fixed.dim
+                ),
+            });
+        }
         for (jr, &p) in self.kff_diag.iter().enumerate() {
             let d = kval[self.kff_src[p]];
             if !(d > 0.0 && d.is_finite()) {
