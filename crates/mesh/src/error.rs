@@ -84,6 +84,13 @@ pub enum MeshError {
         /// What is wrong.
         reason: String,
     },
+    /// A value handed to a writer cannot be written (a NaN or infinite field entry or time):
+    /// an output error, not a meshing one.
+    #[error("cannot write the output: {reason}")]
+    InvalidOutput {
+        /// What is wrong, naming the field and entry.
+        reason: String,
+    },
     /// A data field passed to a writer has the wrong length.
     #[error("field '{name}': {got} values, expected {expected}")]
     FieldLength {

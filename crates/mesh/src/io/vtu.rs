@@ -85,7 +85,7 @@ fn write_fields(
             FieldData::Vector(v) => v.iter().position(|x| x.iter().any(|c| !c.is_finite())),
         };
         if let Some(i) = bad {
-            return Err(MeshError::InvalidParameter {
+            return Err(MeshError::InvalidOutput {
                 reason: format!("field '{}': entry {i} is not finite", f.name),
             });
         }
@@ -230,7 +230,7 @@ pub fn write_pvd(path: &Path, entries: &[(f64, PathBuf)]) -> Result<(), MeshErro
     let mut out = String::from("<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n  <Collection>\n");
     for (i, (t, f)) in entries.iter().enumerate() {
         if !t.is_finite() {
-            return Err(MeshError::InvalidParameter {
+            return Err(MeshError::InvalidOutput {
                 reason: format!("pvd entry {i}: time {t} is not finite"),
             });
         }
