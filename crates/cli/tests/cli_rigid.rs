@@ -182,3 +182,44 @@ fn tripod_example_matches_hand_calculation() {
     let out = run(&["grasp3d", "--print-example"]);
     assert!(String::from_utf8_lossy(&out.stdout).contains("[[contact]]"));
 }
+
+/// Regression (issue #14): a 3-component position (or normal) in a grasp2d scenario was
+/// silently truncated to its first two components; a 4-component one in grasp3d likewise.
+/// Now exit 2 naming the file, the line and the length.
+#[test]
+fn wrong_length_positions_are_errors_not_truncated() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("p3.toml");
+    let two = "[[contact]]\nposition = [0.0, 1.0]\nnormal = [0.0, -1.0]\nmu = 0.5\n";
+    for (cmd, text, line) in [
+        (
+            "grasp2d",
+            format!(
+                "{two}[[contact]]\nposition = [0.0, -1.0, 5.0]\nnormal = [0.0, 1.0]\nmu = 0.5\n"
+            ),
+            "line 6",
+        ),
+        (
+            "grasp2d",
+            format!(
+                "{two}[[contact]]\nposition = [0.0, -1.0]\nnormal = [0.0, 1.0, 0.0]\nmu = 0.5\n"
+            ),
+            "line 7",
+        ),
+        (
+            "grasp3d",
+            "[[contact]]\nposition = [0.0, 0.0, 1.0, 2.0]\nnormal = [0.0, 0.0, -1.0]\nmu = 0.5\n"
+                .to_string(),
+            "line 2",
+        ),
+    ] {
+        std::fs::write(&p, &text).unwrap();
+        let out = run(&[cmd, p.to_str().unwrap()]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{cmd} {text}: {err}");
+        assert!(
+            err.contains("p3.toml") && err.contains(line) && err.contains("invalid length"),
+            "{cmd} {text}: {err}"
+        );
+    }
+}

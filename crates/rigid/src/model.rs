@@ -12,15 +12,27 @@
 //! centroid), so that forces and torques are measured in the same unit (newtons).
 
 use crate::RigidError;
-use serde::{Deserialize, Serialize};
+use serde::{Deserialize, Deserializer, Serialize};
+
+/// Reads `[f64; N]` from a list of exactly `N` numbers. A plain `[f64; N]` field read from
+/// TOML silently drops the extra components (`position = [x, y, z]` in a 2D scenario became
+/// `[x, y]`); this names the wrong length instead.
+fn exactly<'de, D: Deserializer<'de>, const N: usize>(d: D) -> Result<[f64; N], D::Error> {
+    let v = Vec::<f64>::deserialize(d)?;
+    let len = v.len();
+    v.try_into()
+        .map_err(|_| serde::de::Error::invalid_length(len, &format!("{N} components").as_str()))
+}
 
 /// A frictional point contact in the plane.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Contact2 {
     /// Contact point (m).
+    #[serde(deserialize_with = "exactly")]
     pub position: [f64; 2],
     /// Inward normal (into the object); normalized on use, must be non-zero.
+    #[serde(deserialize_with = "exactly")]
     pub normal: [f64; 2],
     /// Coulomb friction coefficient μ ≥ 0 (cone half-angle arctan μ).
     pub mu: f64,
@@ -31,8 +43,10 @@ pub struct Contact2 {
 #[serde(deny_unknown_fields)]
 pub struct Contact3 {
     /// Contact point (m).
+    #[serde(deserialize_with = "exactly")]
     pub position: [f64; 3],
     /// Inward normal (into the object); normalized on use, must be non-zero.
+    #[serde(deserialize_with = "exactly")]
     pub normal: [f64; 3],
     /// Coulomb friction coefficient μ ≥ 0 (cone half-angle arctan μ).
     pub mu: f64,
