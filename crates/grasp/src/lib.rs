@@ -17,6 +17,7 @@ pub mod objects;
 pub mod pickup;
 pub mod rest;
 pub mod study;
+pub mod support;
 
 pub use body::{Body, BodySpec};
 pub use pickup::{PickupResult, PickupSettings, PickupSetup};
