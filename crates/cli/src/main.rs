@@ -46,7 +46,7 @@ enum Command {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    let ctx = common::Ctx { quiet: cli.quiet };
+    let ctx = common::Ctx::new(cli.quiet);
     let result = match cli.command {
         Command::Pickup(a) => cmd::pickup::run(a, &ctx),
         Command::Study(a) => cmd::study::run(a, &ctx),
@@ -59,7 +59,7 @@ fn main() -> ExitCode {
         Command::Contact(a) => cmd::contact::run(a, &ctx),
     };
     match result {
-        Ok(code) => code,
+        Ok(code) => ctx.finish(code),
         Err(e) => {
             eprintln!("error: {e:#}");
             ExitCode::from(2)

@@ -130,3 +130,25 @@ fn json_is_deterministic_apart_from_timing() {
     }
     assert_eq!(results[0], results[1]);
 }
+
+/// Regression (issue #14): `softgrasp homotopy … | head -1` panicked on the broken pipe
+/// (exit 101). Now it stops printing quietly and exits with its own code (0 here); the JSON
+/// is still written.
+#[cfg(unix)]
+#[test]
+fn closed_stdout_pipe_is_not_a_panic() {
+    let dir = tempfile::tempdir().unwrap();
+    let js = dir.path().join("h.json");
+    let o = bin()
+        .args(["homotopy", "x^2 + y^2 - 1, x - y", "--json"])
+        .arg(&js)
+        .stdout(closed_pipe())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(err.is_empty(), "{err}");
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&js).unwrap()).unwrap();
+    assert_eq!(v["results"]["real"], 2);
+}

@@ -250,3 +250,195 @@ fn missing_mesh_file_reports_the_os_error_once() {
         "{os_error:?} in {err}"
     );
 }
+
+/// Regression (issue #14): extreme inputs printed `inf`/`NaN` with exit 0, and a `.vtu` was
+/// left behind when the JSON was refused afterwards; `--young 1e308` was misdiagnosed as "node
+/// has no stiffness". Now: exit 2 naming the non-finite result (or the overflow), no file.
+#[test]
+fn non_finite_results_exit_2_and_leave_no_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let (mesh_path, _) = write_box(dir.path(), [0.1, 0.1, 0.1], [2, 2, 2]);
+    let m = mesh_path.to_str().unwrap();
+    let (vtu, js) = (dir.path().join("u.vtu"), dir.path().join("u.json"));
+    let outs = ["-o", vtu.to_str().unwrap(), "--json", js.to_str().unwrap()];
+    // the top corner (0.1, 0.1, 0.1) is node 26 of the 3 × 3 × 3 lattice (x fastest)
+    for (extra, needle) in [
+        (vec!["--density", "1e300"], "the result is not finite"),
+        (
+            vec!["--load", "26:0,0,-1e308", "--load", "26:0,0,-1e308"],
+            "the forces on node 26 add up to -inf N along z",
+        ),
+        (
+            vec!["--load", "26:0,0,-1e308", "--load", "25:0,0,-1e308"],
+            "the result is not finite",
+        ),
+        (vec!["--young", "1e308"], "the stiffness overflows"),
+    ] {
+        let mut args = vec!["static", "--mesh", m];
+        args.extend(&extra);
+        args.extend(outs);
+        let o = run(&args);
+        assert!(o.stdout.is_empty(), "{extra:?} printed a summary");
+        assert_exit2_nothing_written(&o, needle, dir.path(), &["box.msh"]);
+    }
+}
+
+/// Regression (issue #14): `--young 1e200` printed `max |u| = 0` (the squared components
+/// underflow) and `--young 1e-300` printed `inf`. Linear elasticity scales u with 1/E exactly:
+/// both are compared with the E = 1e3 answer scaled by hand.
+#[test]
+fn displacement_norm_is_scaled_at_extreme_moduli() {
+    let dir = tempfile::tempdir().unwrap();
+    let (mesh_path, _) = write_box(dir.path(), [0.1, 0.1, 0.1], [2, 2, 2]);
+    let umax = |young: &str| {
+        let js = dir.path().join(format!("u{young}.json"));
+        let o = run(&[
+            "static",
+            "--mesh",
+            mesh_path.to_str().unwrap(),
+            "--young",
+            young,
+            "--json",
+            js.to_str().unwrap(),
+        ]);
+        assert_ok(&o);
+        let r = json(&js)["results"].clone();
+        let v: Vec<f64> = (0..3)
+            .map(|k| f(&r["max_displacement_vector"][k]))
+            .collect();
+        (f(&r["max_displacement"]), v, r)
+    };
+    let (u0, v0, _) = umax("1e3");
+    let (u1, v1, _) = umax("1e200");
+    let (u2, _, r2) = umax("1e-300");
+    assert!(
+        (u1 / (u0 * 1e-197) - 1.0).abs() < 1e-9,
+        "{u1} vs {u0}·1e-197"
+    );
+    assert!((u2 / (u0 * 1e303) - 1.0).abs() < 1e-9, "{u2} vs {u0}·1e303");
+    for k in 0..3 {
+        assert!(
+            (v1[k] - v0[k] * 1e-197).abs() <= 1e-9 * u1,
+            "{v1:?} vs {v0:?}"
+        );
+    }
+    assert_eq!(r2["beyond_linear_elasticity"], true);
+}
+
+/// Issue #14: a body under its own weight that deforms beyond the small-strain model (strain
+/// ≈ ρ g H / E = 0.98 here) is flagged — warning on stderr, JSON flag — and a stiff one
+/// (ρ g H / E = 1e-4) is not.
+#[test]
+fn beyond_linear_elasticity_is_flagged_on_a_soft_body_only() {
+    let dir = tempfile::tempdir().unwrap();
+    let (mesh_path, _) = write_box(dir.path(), [0.1, 0.1, 0.1], [2, 2, 2]);
+    let mut strain = Vec::new();
+    for (young, beyond) in [("1e3", true), ("1e7", false)] {
+        let js = dir.path().join(format!("l{young}.json"));
+        let o = run(&[
+            "static",
+            "--mesh",
+            mesh_path.to_str().unwrap(),
+            "--young",
+            young,
+            "--json",
+            js.to_str().unwrap(),
+        ]);
+        assert_ok(&o);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(err.contains("beyond linear elasticity"), beyond, "{err}");
+        let r = json(&js)["results"].clone();
+        assert_eq!(r["beyond_linear_elasticity"], beyond, "{r}");
+        strain.push(f(&r["linearity"]["max_principal_strain"]));
+    }
+    // the strain is linear in 1/E, and of the order of ρ g H / E
+    assert!(
+        (strain[0] / strain[1] / 1e4 - 1.0).abs() < 1e-9,
+        "{strain:?}"
+    );
+    assert!(strain[0] > 0.2 && strain[0] < 2.0 * 0.98, "{strain:?}");
+}
+
+/// Regression (issue #14): with stdout on a full disk the summary `println!` panicked (exit
+/// 101). Now one line on stderr and exit 2; the JSON the command was asked for is complete.
+#[cfg(target_os = "linux")]
+#[test]
+fn full_disk_on_stdout_is_one_line_and_exit_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let (mesh_path, _) = write_box(dir.path(), [0.1, 0.1, 0.1], [2, 2, 2]);
+    let js = dir.path().join("r.json");
+    let o = bin()
+        .args(["static", "--mesh", mesh_path.to_str().unwrap(), "--json"])
+        .arg(&js)
+        .stdout(dev_full())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(
+        err.contains("stdout") && err.contains("No space left"),
+        "{err}"
+    );
+    assert_eq!(json(&js)["command"], "static");
+}
+
+/// Issue #14: one default support for `static` and `rest-shape` — the base patch of 3 % of
+/// the height — counted here independently from the mesh file; the echoed predicate selects
+/// the same nodes when fed back. Before, a sphere was held by its 5 lowest nodes.
+#[test]
+fn default_support_is_a_base_patch_shared_by_static_and_rest_shape() {
+    let dir = tempfile::tempdir().unwrap();
+    let sphere = dir.path().join("s.msh");
+    assert_ok(&run(&[
+        "mesh",
+        "--shape",
+        "sphere",
+        "--radius",
+        "0.04",
+        "--edge",
+        "0.01",
+        "-o",
+        sphere.to_str().unwrap(),
+    ]));
+    let mesh = softgrasp::mesh::io::read_mesh(&sphere).unwrap();
+    let (lo, hi) = mesh.bounding_box().unwrap();
+    let band = lo[2] + 0.03 * (hi[2] - lo[2]);
+    let expected = mesh.nodes.iter().filter(|p| p[2] <= band).count();
+    assert!(expected > 5, "{expected}");
+    let s = sphere.to_str().unwrap();
+    let solve = |cmd: &str, fix: Option<&str>| {
+        let js = dir.path().join(format!("{cmd}{}.json", fix.is_some()));
+        let mut args = vec!["--quiet", cmd, "--mesh", s, "--json", js.to_str().unwrap()];
+        if let Some(p) = fix {
+            args.extend(["--fix", p]);
+        }
+        if cmd == "rest-shape" {
+            args.push("--no-analysis");
+        }
+        assert_ok(&run(&args));
+        json(&js)
+    };
+    let st = solve("static", None);
+    assert_eq!(st["results"]["num_fixed_nodes"], expected);
+    let h = f(&st["results"]["support"]["height"]);
+    assert!((h - band).abs() <= 1e-12 * band.abs(), "{h} vs {band}");
+    let echo = st["inputs"]["fix"].as_str().unwrap().to_string();
+    let rs = solve("rest-shape", None);
+    assert_eq!(rs["results"]["num_fixed_nodes"], expected);
+    assert!(
+        rs["inputs"]["fixed"].as_str().unwrap().starts_with(&echo),
+        "{} vs {echo}",
+        rs["inputs"]["fixed"]
+    );
+    let st2 = solve("static", Some(&echo));
+    assert_eq!(st2["results"]["num_fixed_nodes"], expected);
+    assert_eq!(
+        st2["results"]["max_displacement"],
+        st["results"]["max_displacement"]
+    );
+    let rs2 = solve("rest-shape", Some(&echo));
+    assert_eq!(rs2["results"]["num_fixed_nodes"], expected);
+    assert_eq!(rs2["results"]["max_delta"], rs["results"]["max_delta"]);
+}

@@ -1,7 +1,7 @@
 //! `softgrasp contact`: quasi-static frictional contact runs (SPEC §7). `indent` presses a
 //! rigid sphere into a graded elastic block (Hertz, optionally followed by a tangential pull,
 //! Cattaneo–Mindlin); `replay` runs a dumped contact problem (JSON). See docs/commands/contact.md.
-use crate::common::{outcome, write_json, Ctx};
+use crate::common::{ensure_finite, outcome, write_json, Ctx};
 use anyhow::{bail, Context};
 use serde::Serialize;
 use softgrasp::contact::block::{box_tets, graded, graded_sym};
@@ -358,6 +358,7 @@ fn finish<const D: usize, I: Serialize>(
         dissipation: res.state.energy.dissipation,
         hertz,
     };
+    ensure_finite(command, &results)?;
     ctx.say(format!(
         "{command}: {} ({} events: A {} B {} C {} D {}), {active} contact nodes, {} sliding, {:.3} s",
         if success { "completed" } else { "did not complete" },

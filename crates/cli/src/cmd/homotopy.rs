@@ -161,6 +161,32 @@ pub fn run(args: Args, ctx: &Ctx) -> anyhow::Result<ExitCode> {
     let elapsed = t0.elapsed().as_secs_f64();
     pb.finish_and_clear();
     let c = &res.counts;
+    let inputs = Inputs {
+        system: &text,
+        file: args.file.as_ref().map(|p| p.display().to_string()),
+        vars: &sys.vars,
+        seed: settings.seed,
+        predictor: settings.tracker.predictor,
+        start: settings.start,
+        tol: settings.tracker.corrector_tol,
+        settings: &settings,
+    };
+    let results = Results {
+        status: res.status,
+        vars: &res.vars,
+        degrees: &res.degrees,
+        paths: c.paths,
+        finite: c.finite,
+        regular: c.regular,
+        singular: c.singular,
+        real: c.real,
+        at_infinity: c.at_infinity,
+        failed: c.failed,
+        collisions: c.collisions,
+        solutions: &res.solutions,
+        path_results: &res.paths,
+    };
+    common::ensure_finite("homotopy", &results)?;
     ctx.say(format!(
         "paths {}: finite {} (regular {}, singular {}), real {}, at infinity {}, failed {}{}  [{elapsed:.3} s]",
         c.paths,
@@ -211,31 +237,6 @@ pub fn run(args: Args, ctx: &Ctx) -> anyhow::Result<ExitCode> {
             s.residual
         ));
     }
-    let inputs = Inputs {
-        system: &text,
-        file: args.file.as_ref().map(|p| p.display().to_string()),
-        vars: &sys.vars,
-        seed: settings.seed,
-        predictor: settings.tracker.predictor,
-        start: settings.start,
-        tol: settings.tracker.corrector_tol,
-        settings: &settings,
-    };
-    let results = Results {
-        status: res.status,
-        vars: &res.vars,
-        degrees: &res.degrees,
-        paths: c.paths,
-        finite: c.finite,
-        regular: c.regular,
-        singular: c.singular,
-        real: c.real,
-        at_infinity: c.at_infinity,
-        failed: c.failed,
-        collisions: c.collisions,
-        solutions: &res.solutions,
-        path_results: &res.paths,
-    };
     common::write_json(
         args.json.as_deref(),
         softgrasp::report::Envelope::new("homotopy", &inputs, &results)

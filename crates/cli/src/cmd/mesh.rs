@@ -3,7 +3,7 @@
 //! and element quality; write the mesh (`-o`, by extension) and a JSON summary (`--json`).
 //! See docs/commands/mesh.md.
 
-use crate::common::{write_json, Ctx};
+use crate::common::{ensure_finite, write_json, Ctx};
 use anyhow::{bail, Context};
 use serde::Serialize;
 use softgrasp::mesh::generate::{self, Planar, Primitive, Size};
@@ -359,6 +359,7 @@ pub fn run(args: Args, ctx: &Ctx) -> anyhow::Result<ExitCode> {
             max_dihedral_deg: q.max_dihedral_deg,
             quality: q,
         };
+        ensure_finite("mesh", &res)?;
         ctx.say(format!(
             "{} nodes, {} tetrahedra, {} boundary nodes ({} faces)",
             res.nodes, res.elements, res.boundary_nodes, res.boundary_faces
@@ -407,6 +408,7 @@ pub fn run(args: Args, ctx: &Ctx) -> anyhow::Result<ExitCode> {
             max_angle_deg: q.max_angle_deg,
             quality: q,
         };
+        ensure_finite("mesh", &res)?;
         ctx.say(format!(
             "{} nodes, {} triangles, {} boundary nodes",
             res.nodes, res.elements, res.boundary_nodes

@@ -2,7 +2,7 @@
 //! thesis Algorithms 1–2). Parses flags or a TOML scenario, calls `grasp::pickup::run`,
 //! prints a summary and writes the JSON, the `.vtu` series, plots and a picture of the grasp.
 //! See docs/commands/pickup.md.
-use crate::common::{outcome, write_json, Ctx};
+use crate::common::{ensure_finite, outcome, write_json, Ctx};
 use anyhow::Context;
 use softgrasp::grasp::pickup::{self, PickupResult, PickupSettings, PickupSetup};
 use std::path::{Path, PathBuf};
@@ -198,7 +198,7 @@ fn settings_from(a: &Args) -> anyhow::Result<PickupSettings> {
 /// Runs `softgrasp pickup`.
 pub fn run(a: Args, ctx: &Ctx) -> anyhow::Result<ExitCode> {
     if a.print_example {
-        print!("{EXAMPLE}");
+        ctx.print(EXAMPLE);
         return Ok(ExitCode::SUCCESS);
     }
     let settings = settings_from(&a)?;
@@ -237,6 +237,7 @@ pub fn run(a: Args, ctx: &Ctx) -> anyhow::Result<ExitCode> {
     let res = pickup::run(&setup, &settings, &mut on_progress)?;
     pb.finish_and_clear();
     let secs = t0.elapsed().as_secs_f64();
+    ensure_finite(&format!("pickup of {}", setup.name), &res)?;
     summarize(&res, &setup, ctx);
     if let Some(dir) = &a.out {
         let files = write_outputs(dir, &setup, &res)?;

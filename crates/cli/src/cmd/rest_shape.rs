@@ -3,10 +3,11 @@
 //! See docs/commands/rest-shape.md.
 
 use crate::body::{load_body, BodyArgs};
-use crate::cmd::static_solve::{parse_predicate, Clause, Cmp};
-use crate::common::{outcome, write_json, Ctx};
+use crate::cmd::static_solve::{parse_predicate, support_echo, Clause, Cmp};
+use crate::common::{ensure_finite, outcome, write_json, Ctx};
 use anyhow::{bail, Context};
 use serde::Serialize;
+use softgrasp::grasp::support::{base_patch, linearity, max_norm, Linearity};
 use softgrasp::mesh::io::vtu::{write_vtu, Field, FieldData};
 use softgrasp::mesh::TetMesh;
 use softgrasp::report::plot::{LinePlot, Series};
@@ -153,14 +154,7 @@ struct RunResults<'a> {
 }
 
 fn run_results<'a>(label: &str, r: &'a RestShapeResult) -> RunResults<'a> {
-    let (mut max_delta, mut node) = (0.0, 0);
-    for (i, d) in r.delta.iter().enumerate() {
-        let n = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-        if n > max_delta {
-            max_delta = n;
-            node = i;
-        }
-    }
+    let (max_delta, node) = max_norm(&r.delta);
     RunResults {
         label: label.into(),
         status: r.status.name(),
@@ -183,6 +177,10 @@ struct BodyResults<'a> {
     num_nodes: usize,
     num_tets: usize,
     num_fixed_nodes: usize,
+    /// The recovered Δ is beyond linear elasticity (see `linearity`): a warning is printed.
+    beyond_linear_elasticity: bool,
+    /// Largest principal strain of Δ, its largest length and the object's size.
+    linearity: Linearity,
     #[serde(flatten)]
     run: RunResults<'a>,
 }
@@ -251,86 +249,22 @@ fn fixed_nodes(args: &Args, mesh: &TetMesh, name: &str) -> anyhow::Result<(Vec<u
         }
         return Ok((nodes.clone(), format!("nodes {nodes:?}")));
     }
-    let (desc, clauses) = match &args.fix {
-        Some(s) => (s.clone(), parse_predicate(s).map_err(anyhow::Error::msg)?),
-        None => {
-            let size = (0..3).map(|k| (hi[k] - lo[k]).powi(2)).sum::<f64>().sqrt();
-            let z = lo[2] + 1e-9 * size;
-            (
-                format!("z<={z:.6e} (lowest plane)"),
-                vec![Clause {
-                    axis: 2,
-                    cmp: Cmp::Le,
-                    value: z,
-                }],
-            )
-        }
+    let Some(s) = &args.fix else {
+        let patch = base_patch(mesh)?;
+        let desc = format!("{}, {}", patch.predicate(), support_echo(&patch));
+        return Ok((patch.nodes, desc));
     };
-    let mut nodes: Vec<usize> = (0..n)
+    let clauses = parse_predicate(s).map_err(anyhow::Error::msg)?;
+    let nodes: Vec<usize> = (0..n)
         .filter(|&i| clauses.iter().all(|c| holds(c, &mesh.nodes[i])))
         .collect();
     if nodes.is_empty() {
         bail!(
-            "--fix \"{desc}\" selects no node of {name} (bounding box x {:.4e}..{:.4e}, y {:.4e}..{:.4e}, z {:.4e}..{:.4e} m)",
+            "--fix \"{s}\" selects no node of {name} (bounding box x {:.4e}..{:.4e}, y {:.4e}..{:.4e}, z {:.4e}..{:.4e} m)",
             lo[0], hi[0], lo[1], hi[1], lo[2], hi[2]
         );
     }
-    if args.fix.is_none() && leaves_rotation_free(mesh, &nodes) {
-        // a rounded bottom touches the table in one or two nodes: raise the band node by node,
-        // lowest first, until the support holds every rigid motion (as `softgrasp static` does)
-        let mut order: Vec<usize> = (0..n).collect();
-        order.sort_by(|&a, &b| {
-            mesh.nodes[a][2]
-                .total_cmp(&mesh.nodes[b][2])
-                .then(a.cmp(&b))
-        });
-        for &i in &order {
-            if !nodes.contains(&i) {
-                nodes.push(i);
-                if !leaves_rotation_free(mesh, &nodes) {
-                    break;
-                }
-            }
-        }
-        nodes.sort_unstable();
-        let z = nodes
-            .iter()
-            .map(|&i| mesh.nodes[i][2])
-            .fold(f64::MIN, f64::max);
-        return Ok((
-            nodes,
-            format!("z<={z:.6e} (smallest bottom patch holding the body)"),
-        ));
-    }
-    Ok((nodes, desc))
-}
-
-/// Whether the fixed nodes are fewer than three or collinear (a rotation stays free).
-fn leaves_rotation_free(mesh: &TetMesh, nodes: &[usize]) -> bool {
-    let p = |i: usize| mesh.nodes[nodes[i]];
-    if nodes.len() < 3 {
-        return true;
-    }
-    let sub = |a: [f64; 3], b: [f64; 3]| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
-    let d = |a: [f64; 3]| (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
-    let far = (1..nodes.len())
-        .map(|i| sub(p(i), p(0)))
-        .max_by(|a, b| d(*a).total_cmp(&d(*b)))
-        .expect("≥ 3 nodes");
-    let (lo, hi) = mesh.bounding_box().expect("non-empty");
-    let size = d(sub(hi, lo));
-    let off = (1..nodes.len())
-        .map(|i| {
-            let v = sub(p(i), p(0));
-            let c = [
-                far[1] * v[2] - far[2] * v[1],
-                far[2] * v[0] - far[0] * v[2],
-                far[0] * v[1] - far[1] * v[0],
-            ];
-            d(c)
-        })
-        .fold(0.0, f64::max);
-    d(far) <= 1e-9 * size || off <= 1e-9 * size * d(far)
+    Ok((nodes, s.clone()))
 }
 
 /// Writes the recovered mesh as .vtu (with Δ) or .msh.
@@ -488,6 +422,29 @@ pub fn run(args: Args, ctx: &Ctx) -> anyhow::Result<ExitCode> {
         nodes: res.rest_nodes.clone(),
         tets: body.mesh.tets.clone(),
     };
+    let label = match settings.solver {
+        SolverKind::Newton => "newton".to_string(),
+        SolverKind::FixedPoint => format!("fixed point r = {:.4}", res.damping.unwrap_or(1.0)),
+    };
+    let lin = linearity(&body.mesh, &res.delta)?;
+    let inputs = Inputs {
+        body: Some(&args.body),
+        body_name: Some(body.name.clone()),
+        experiment: None,
+        nodes: None,
+        fixed: fix_desc.clone(),
+        settings: &settings,
+    };
+    let results = BodyResults {
+        num_nodes: body.mesh.nodes.len(),
+        num_tets: body.mesh.tets.len(),
+        num_fixed_nodes: fixed.len(),
+        beyond_linear_elasticity: lin.beyond_linear_elasticity,
+        linearity: lin,
+        run: run_results(&label, &res),
+    };
+    // every printed and written value is checked before anything leaves the process
+    ensure_finite(&format!("gravity-free shape of {}", body.name), &results)?;
     ctx.say(format!(
         "{}: {} nodes, {} tets, {} fixed ({fix_desc}); E = {} Pa, ν = {}, ρ = {} kg/m³",
         body.name,
@@ -498,11 +455,10 @@ pub fn run(args: Args, ctx: &Ctx) -> anyhow::Result<ExitCode> {
         body.material.poisson_ratio,
         body.material.density
     ));
-    let label = match settings.solver {
-        SolverKind::Newton => "newton".to_string(),
-        SolverKind::FixedPoint => format!("fixed point r = {:.4}", res.damping.unwrap_or(1.0)),
-    };
     say_run(ctx, &label, &res);
+    if let Some(w) = results.linearity.warning() {
+        eprintln!("{w}");
+    }
     if let Some(out) = &args.output {
         write_mesh(out, &rest, &res.delta, &fixed)?;
         ctx.say(format!("wrote {}", out.display()));
@@ -516,20 +472,6 @@ pub fn run(args: Args, ctx: &Ctx) -> anyhow::Result<ExitCode> {
             dir.display()
         ));
     }
-    let inputs = Inputs {
-        body: Some(&args.body),
-        body_name: Some(body.name.clone()),
-        experiment: None,
-        nodes: None,
-        fixed: fix_desc,
-        settings: &settings,
-    };
-    let results = BodyResults {
-        num_nodes: body.mesh.nodes.len(),
-        num_tets: body.mesh.tets.len(),
-        num_fixed_nodes: fixed.len(),
-        run: run_results(&label, &res),
-    };
     let env = softgrasp::report::Envelope::new("rest-shape", &inputs, &results)
         .with_timing("setup", res.timings.setup)
         .with_timing("analysis", res.timings.analysis)

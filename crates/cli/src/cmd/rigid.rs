@@ -3,7 +3,7 @@
 //! closure, the Ferrari–Canny ε quality, and in 2D the exact two-finger reduction of
 //! thesis eqs. 2.4–2.5 and a Fig. 2.1-like drawing. See docs/commands/grasp.md.
 
-use crate::common::{outcome, write_json, Ctx};
+use crate::common::{ensure_finite, outcome, write_json, Ctx};
 use anyhow::{bail, Context};
 use serde::{Deserialize, Serialize};
 use softgrasp::report::diagram::{DiagramContact, DiagramLoad, ForceDiagram, Outline};
@@ -395,7 +395,7 @@ fn model_with_length(model: GraspModel, s: &ScenarioSettings) -> anyhow::Result<
 /// Runs `grasp2d`.
 pub fn run_2d(args: Args2d, ctx: &Ctx) -> anyhow::Result<ExitCode> {
     if args.print_example {
-        print!("{EXAMPLE_DISC}");
+        ctx.print(EXAMPLE_DISC);
         return Ok(ExitCode::SUCCESS);
     }
     let t0 = Instant::now();
@@ -453,25 +453,6 @@ pub fn run_2d(args: Args2d, ctx: &Ctx) -> anyhow::Result<ExitCode> {
     };
     let fc = force_closure(&model, &s.closure())?;
     let eps = epsilon_quality(&model, s.facets)?;
-    summarize(ctx, &model, &sol, &fc, &eps);
-    if let Some(r) = &reduced {
-        if let (Some(o), Some(l), Some(f1x)) = (r.objective, r.squeeze, r.f1x) {
-            ctx.say(format!(
-                "  reduction (eqs. 2.4-2.5): objective = {o:.6}, f1x = {f1x:.6} N, squeeze = {l:.6} N, active cones {:?}",
-                r.active_cones
-            ));
-        } else {
-            ctx.say(format!("  reduction (eqs. 2.4-2.5): {:?}", r.status));
-        }
-    }
-    if let Some(c) = &cross_check {
-        ctx.say(format!(
-            "  cross-check conic vs reduction: |d objective| = {:.2e}, max |d f| = {:.2e} N, {}",
-            c.objective_difference,
-            c.max_force_difference,
-            if c.agree { "agree" } else { "DISAGREE" }
-        ));
-    }
     // The forces to report and draw: the conic ones unless only the reduction was asked.
     let (status, objective, contacts, active) = match (&reduced, s.method) {
         (Some(r), Method::Reduced) => (
@@ -487,6 +468,44 @@ pub fn run_2d(args: Args2d, ctx: &Ctx) -> anyhow::Result<ExitCode> {
             sol.active_cones.clone(),
         ),
     };
+    let results = Results {
+        status,
+        objective_kind: s.objective,
+        objective,
+        forces: contacts.iter().map(|c| c.force.clone()).collect(),
+        active_cones: &active,
+        contacts: &contacts,
+        kkt: sol.kkt,
+        balance_multipliers: &sol.balance_multipliers,
+        iterations: sol.iterations,
+        polished: sol.polished,
+        external_wrench: w.to_vec(),
+        torque_length: model.torque_length,
+        force_closure: fc,
+        epsilon: eps,
+        reduced,
+        cross_check,
+    };
+    ensure_finite("grasp2d", &results)?;
+    summarize(ctx, &model, &sol, &results.force_closure, &results.epsilon);
+    if let Some(r) = &results.reduced {
+        if let (Some(o), Some(l), Some(f1x)) = (r.objective, r.squeeze, r.f1x) {
+            ctx.say(format!(
+                "  reduction (eqs. 2.4-2.5): objective = {o:.6}, f1x = {f1x:.6} N, squeeze = {l:.6} N, active cones {:?}",
+                r.active_cones
+            ));
+        } else {
+            ctx.say(format!("  reduction (eqs. 2.4-2.5): {:?}", r.status));
+        }
+    }
+    if let Some(c) = &results.cross_check {
+        ctx.say(format!(
+            "  cross-check conic vs reduction: |d objective| = {:.2e}, max |d f| = {:.2e} N, {}",
+            c.objective_difference,
+            c.max_force_difference,
+            if c.agree { "agree" } else { "DISAGREE" }
+        ));
+    }
     if let Some(p) = &args.plot {
         let mut d = ForceDiagram::new(sc.title.as_deref().unwrap_or("grasp2d"));
         d.outline = sc.object.as_ref().map(|o| match o {
@@ -532,24 +551,6 @@ pub fn run_2d(args: Args2d, ctx: &Ctx) -> anyhow::Result<ExitCode> {
         d.write(p)?;
         ctx.say(format!("  wrote {}", p.display()));
     }
-    let results = Results {
-        status,
-        objective_kind: s.objective,
-        objective,
-        forces: contacts.iter().map(|c| c.force.clone()).collect(),
-        active_cones: &active,
-        contacts: &contacts,
-        kkt: sol.kkt,
-        balance_multipliers: &sol.balance_multipliers,
-        iterations: sol.iterations,
-        polished: sol.polished,
-        external_wrench: w.to_vec(),
-        torque_length: model.torque_length,
-        force_closure: fc,
-        epsilon: eps,
-        reduced,
-        cross_check,
-    };
     let env =
         Envelope::new("grasp2d", &sc, &results).with_timing("total_s", t0.elapsed().as_secs_f64());
     write_json(args.json.as_deref(), env)?;
@@ -559,7 +560,7 @@ pub fn run_2d(args: Args2d, ctx: &Ctx) -> anyhow::Result<ExitCode> {
 /// Runs `grasp3d`.
 pub fn run_3d(args: Args3d, ctx: &Ctx) -> anyhow::Result<ExitCode> {
     if args.print_example {
-        print!("{EXAMPLE_TRIPOD}");
+        ctx.print(EXAMPLE_TRIPOD);
         return Ok(ExitCode::SUCCESS);
     }
     let t0 = Instant::now();
@@ -581,7 +582,6 @@ pub fn run_3d(args: Args3d, ctx: &Ctx) -> anyhow::Result<ExitCode> {
     let sol = optimal_forces(&model, &w, &s.force())?;
     let fc = force_closure(&model, &s.closure())?;
     let eps = epsilon_quality(&model, s.facets)?;
-    summarize(ctx, &model, &sol, &fc, &eps);
     let results = Results {
         status: sol.status,
         objective_kind: s.objective,
@@ -600,6 +600,8 @@ pub fn run_3d(args: Args3d, ctx: &Ctx) -> anyhow::Result<ExitCode> {
         reduced: None,
         cross_check: None,
     };
+    ensure_finite("grasp3d", &results)?;
+    summarize(ctx, &model, &sol, &results.force_closure, &results.epsilon);
     let env =
         Envelope::new("grasp3d", &sc, &results).with_timing("total_s", t0.elapsed().as_secs_f64());
     write_json(args.json.as_deref(), env)?;

@@ -2,11 +2,12 @@
 //! with fixed nodes (SPEC §3). See docs/commands/static.md.
 
 use crate::body::{load_body, BodyArgs};
-use crate::common::{write_json, Ctx};
+use crate::common::{ensure_finite, write_json, Ctx};
 use anyhow::{bail, Context};
 use serde::Serialize;
 use softgrasp::fem::problem::{static_solve, StaticProblem};
 use softgrasp::fem::solve::FixedDofs;
+use softgrasp::grasp::support::{base_patch, linearity, max_norm, BaseSupport, Linearity};
 use softgrasp::mesh::io::vtu::{write_vtu, Field, FieldData};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -248,37 +249,37 @@ struct Results {
     equilibrium_residual: f64,
     /// Smallest pivot of the scaled reduced stiffness (conditioning indicator, 1 = best).
     min_pivot_ratio: f64,
+    /// The default support (absent when --fix or --fix-nodes chose the nodes).
+    support: Option<SupportEcho>,
+    /// The answer is beyond linear elasticity (see `linearity`): a warning is printed.
+    beyond_linear_elasticity: bool,
+    /// Largest principal strain, largest displacement and the object's size.
+    linearity: Linearity,
 }
 
-/// The default support: the nodes on the lowest plane, `z ≤ z_min + 1e-9·size`; when those do
-/// not hold every rigid motion (a rounded bottom touches the table in one node, like the
-/// orange), the band is raised node by node, lowest first, until they do — the smallest
-/// bottom patch that supports the body. Returns the band's upper z (m).
-fn default_fix_height(mesh: &softgrasp::mesh::TetMesh, lo: [f64; 3], hi: [f64; 3]) -> f64 {
-    let size = (0..3).map(|k| (hi[k] - lo[k]).powi(2)).sum::<f64>().sqrt();
-    let tol = 1e-9 * size;
-    let mut order: Vec<usize> = (0..mesh.nodes.len()).collect();
-    order.sort_by(|&a, &b| {
-        mesh.nodes[a][2]
-            .total_cmp(&mesh.nodes[b][2])
-            .then(a.cmp(&b))
-    });
-    let mut fixed = FixedDofs::for_mesh(mesh);
-    let mut z = lo[2] + tol;
-    for (k, &i) in order.iter().enumerate() {
-        let zi = mesh.nodes[i][2];
-        if zi > z {
-            if fixed.free_rigid_motions().is_empty() {
-                break;
-            }
-            z = zi + tol;
-        }
-        let _ = fixed.fix_node(i);
-        if k + 1 == order.len() {
-            z = zi + tol;
-        }
-    }
-    z
+/// The default support as echoed: `--fix "z<=HEIGHT"` selects the same nodes.
+#[derive(Serialize)]
+struct SupportEcho {
+    /// Upper z of the fixed base patch (m).
+    height: f64,
+    /// Height of the patch above the lowest node (m).
+    band: f64,
+    /// Whether the patch was raised to hold every rigid motion.
+    raised: bool,
+}
+
+/// How the default support is echoed: the patch, its height and the flag that reselects it.
+pub fn support_echo(p: &BaseSupport) -> String {
+    format!(
+        "default: base patch {:.3e} m high{}; --fix \"{}\" selects these nodes again",
+        p.band,
+        if p.raised {
+            ", raised to hold every rigid motion"
+        } else {
+            ""
+        },
+        p.predicate()
+    )
 }
 
 /// Runs `softgrasp static`.
@@ -315,6 +316,7 @@ pub fn run(args: Args, ctx: &Ctx) -> anyhow::Result<ExitCode> {
 
     // Fixed nodes.
     let mut fixed = FixedDofs::for_mesh(mesh);
+    let mut default_support = None;
     let (fix_desc, fix_clauses) = if let Some(nodes) = &args.fix_nodes {
         if nodes.is_empty() {
             bail!("--fix-nodes: empty list");
@@ -332,15 +334,15 @@ pub fn run(args: Args, ctx: &Ctx) -> anyhow::Result<ExitCode> {
         let (desc, cl) = match clauses {
             Some(cl) => (args.fix.clone().unwrap_or_default(), cl),
             None => {
-                let z = default_fix_height(mesh, lo, hi);
-                (
-                    format!("z<={z:.6e}"),
-                    vec![Clause {
-                        axis: 2,
-                        cmp: Cmp::Le,
-                        value: z,
-                    }],
-                )
+                let patch = base_patch(mesh)?;
+                let cl = vec![Clause {
+                    axis: 2,
+                    cmp: Cmp::Le,
+                    value: patch.height,
+                }];
+                let desc = patch.predicate();
+                default_support = Some(patch);
+                (desc, cl)
             }
         };
         let count = fixed.fix_where(|p| cl.iter().all(|c| c.holds(p)), &[0, 1, 2])?;
@@ -365,6 +367,14 @@ pub fn run(args: Args, ctx: &Ctx) -> anyhow::Result<ExitCode> {
         for k in 0..3 {
             f[3 * l.node + k] += l.force[k];
         }
+    }
+    if let Some(d) = f.iter().position(|v| !v.is_finite()) {
+        bail!(
+            "--load: the forces on node {} add up to {} N along {}, beyond double precision",
+            d / 3,
+            f[d],
+            ["x", "y", "z"][d % 3]
+        );
     }
 
     let spinner = ctx.spinner("solving");
@@ -393,17 +403,11 @@ pub fn run(args: Args, ctx: &Ctx) -> anyhow::Result<ExitCode> {
             load_work += sol.applied[i][k] * sol.displacement[i][k];
         }
     }
-    let norm = |v: [f64; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-    let (mut umax, mut unode) = (0.0, 0);
-    for (i, u) in sol.displacement.iter().enumerate() {
-        if norm(*u) > umax {
-            umax = norm(*u);
-            unode = i;
-        }
-    }
+    let norm = |v: [f64; 3]| v[0].hypot(v[1]).hypot(v[2]);
+    let (umax, unode) = max_norm(&sol.displacement);
     let (mut vmax, mut velem) = (0.0, 0);
     for (e, &v) in sol.von_mises.iter().enumerate() {
-        if v > vmax {
+        if !(v <= vmax) {
             vmax = v;
             velem = e;
         }
@@ -414,6 +418,7 @@ pub fn run(args: Args, ctx: &Ctx) -> anyhow::Result<ExitCode> {
         reaction_total[1] + total_load[1],
         reaction_total[2] + total_load[2],
     ]);
+    let lin = linearity(mesh, &sol.displacement)?;
     let results = Results {
         num_nodes: n,
         num_tets: mesh.tets.len(),
@@ -432,7 +437,16 @@ pub fn run(args: Args, ctx: &Ctx) -> anyhow::Result<ExitCode> {
         reaction_total,
         equilibrium_residual: if total > 0.0 { resid / total } else { resid },
         min_pivot_ratio: sol.min_pivot_ratio,
+        support: default_support.as_ref().map(|p| SupportEcho {
+            height: p.height,
+            band: p.band,
+            raised: p.raised,
+        }),
+        beyond_linear_elasticity: lin.beyond_linear_elasticity,
+        linearity: lin,
     };
+    // every printed and written value is checked before anything leaves the process
+    ensure_finite(&format!("static solve of {}", body.name), &results)?;
 
     if let Some(out) = &args.output {
         let fixed_flag: Vec<f64> = (0..n)
@@ -504,8 +518,8 @@ pub fn run(args: Args, ctx: &Ctx) -> anyhow::Result<ExitCode> {
             "off".into()
         },
         results.num_fixed_nodes,
-        if args.fix.is_none() && args.fix_nodes.is_none() {
-            format!("default: lowest nodes holding every rigid motion, {fix_desc}")
+        if let Some(p) = &default_support {
+            support_echo(p)
         } else {
             fix_desc.clone()
         }
@@ -524,6 +538,9 @@ pub fn run(args: Args, ctx: &Ctx) -> anyhow::Result<ExitCode> {
         reaction_total[0], reaction_total[1], reaction_total[2],
         total_load[0], total_load[1], total_load[2], results.equilibrium_residual
     ));
+    if let Some(w) = results.linearity.warning() {
+        eprintln!("{w}");
+    }
     if let Some(out) = &args.output {
         ctx.say(format!("  wrote {}", out.display()));
     }

@@ -26,3 +26,42 @@ pub fn assert_ok(out: &Output) {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+/// The write end of a pipe whose reader has already exited: every write to it fails with
+/// a broken pipe (EPIPE), deterministically (no race with a reader such as `head -1`).
+#[cfg(unix)]
+pub fn closed_pipe() -> std::process::Stdio {
+    let mut reader = Command::new("true")
+        .stdin(std::process::Stdio::piped())
+        .spawn()
+        .expect("spawn true");
+    let write_end = reader.stdin.take().expect("piped stdin");
+    reader.wait().expect("true exits");
+    write_end.into()
+}
+
+/// Standard output to `/dev/full`: every write fails with "no space left on device".
+#[cfg(target_os = "linux")]
+pub fn dev_full() -> std::process::Stdio {
+    std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/full")
+        .expect("open /dev/full")
+        .into()
+}
+
+/// Asserts exit 2 with `needle` in stderr and that `dir` holds exactly the files `keep`
+/// (a failed run leaves no output behind).
+pub fn assert_exit2_nothing_written(out: &Output, needle: &str, dir: &Path, keep: &[&str]) {
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains(needle), "stderr lacks {needle:?}: {err}");
+    let mut left: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    left.sort();
+    let mut keep: Vec<String> = keep.iter().map(|s| s.to_string()).collect();
+    keep.sort();
+    assert_eq!(left, keep, "files left behind after exit 2 ({err})");
+}
