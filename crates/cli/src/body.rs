@@ -26,6 +26,28 @@ pub struct BodyArgs {
     /// Density ρ in kg/m³ (overrides the preset; default for a file: 1000).
     #[arg(long, allow_negative_numbers = true)]
     pub density: Option<f64>,
+    #[command(flatten)]
+    #[serde(flatten)]
+    pub units: FileUnits,
+}
+
+/// The unit and scale of a mesh or surface file's coordinates (scans usually come in mm).
+#[derive(clap::Args, Debug, Clone, Default, serde::Serialize)]
+pub struct FileUnits {
+    /// Unit of the coordinates in the --mesh file: mm, cm or m (default: m).
+    #[arg(long, value_name = "mm|cm|m")]
+    pub units: Option<softgrasp::grasp::body::Units>,
+    /// Factor applied to the --mesh file's coordinates after --units (dimensionless; default: 1).
+    #[arg(long, value_name = "FACTOR", allow_negative_numbers = true)]
+    pub scale: Option<f64>,
+}
+
+impl FileUnits {
+    /// The factor from the file's coordinates to metres (exit 2 when not finite and > 0).
+    pub fn factor(&self) -> anyhow::Result<f64> {
+        Ok(softgrasp::grasp::body::file_scale(self.units, self.scale)
+            .map_err(|e| anyhow::anyhow!("--scale/--units: {e}"))?)
+    }
 }
 
 /// A loaded body (see `softgrasp::grasp::body`).
@@ -44,6 +66,8 @@ pub fn load_body(args: &BodyArgs) -> anyhow::Result<Body> {
         poisson: args.poisson,
         density: args.density,
         weight: None,
+        units: args.units.units,
+        scale: args.units.scale,
     };
     if let Some(e) = args.edge {
         if !(e.is_finite() && e > 0.0) {

@@ -137,34 +137,7 @@ fn preset_box_and_files_round_trip() {
 fn stl_surface_is_tetrahedralized() {
     let dir = tempfile::tempdir().unwrap();
     let stl = dir.path().join("cube.stl");
-    // Unit-ish cube 0.04 m, 12 outward triangles.
-    let p = |i: usize| {
-        [
-            0.04 * (i & 1) as f64,
-            0.04 * ((i >> 1) & 1) as f64,
-            0.04 * ((i >> 2) & 1) as f64,
-        ]
-    };
-    let quads = [
-        [0, 2, 3, 1],
-        [4, 5, 7, 6],
-        [0, 1, 5, 4],
-        [2, 6, 7, 3],
-        [0, 4, 6, 2],
-        [1, 3, 7, 5],
-    ];
-    let mut s = String::from("solid c\n");
-    for q in quads {
-        for t in [[q[0], q[1], q[2]], [q[0], q[2], q[3]]] {
-            s += "facet normal 0 0 0\nouter loop\n";
-            for i in t {
-                let v = p(i);
-                s += &format!("vertex {} {} {}\n", v[0], v[1], v[2]);
-            }
-            s += "endloop\nendfacet\n";
-        }
-    }
-    s += "endsolid c\n";
+    let s = cube_stl(0.04);
     std::fs::write(&stl, &s).unwrap();
     let j = dir.path().join("c.json");
     let (code, _, err) = run(&[
@@ -237,5 +210,91 @@ fn bad_input_exits_2_with_a_clear_message() {
         assert_eq!(code, 2, "{args:?}: {err}");
         assert!(err.contains(needle), "{args:?}: '{err}' lacks '{needle}'");
         assert!(!err.contains("panicked"), "{args:?}");
+    }
+}
+
+/// Issue #14: `mesh` takes `--mesh` like every other command; `--input` and `-i` stay as
+/// aliases and give the same mesh.
+#[test]
+fn mesh_flag_is_shared_and_input_is_an_alias() {
+    let dir = tempfile::tempdir().unwrap();
+    let stl = dir.path().join("cube.stl");
+    std::fs::write(&stl, cube_stl(0.04)).unwrap();
+    let mut results = Vec::new();
+    for flag in ["--mesh", "-m", "--input", "-i"] {
+        let j = dir.path().join("c.json");
+        let (code, _, err) = run(&[
+            "mesh",
+            flag,
+            stl.to_str().unwrap(),
+            "--json",
+            j.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 0, "{flag}: {err}");
+        results.push(json(&j)["results"]["nodes"].clone());
+    }
+    assert!(results.iter().all(|r| *r == results[0]), "{results:?}");
+    let (code, _, err) = run(&["mesh"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("--mesh FILE"), "{err}");
+}
+
+/// Issue #14: a scan in mm (`--units mm`, or `--scale 0.001`) is meshed in metres: the
+/// bounding box and the enclosed volume of an 80 mm cube, compared with 0.08 m and
+/// 0.08³ m³; `static` reads the same surface at the same scale.
+#[test]
+fn units_and_scale_bring_a_millimetre_scan_to_metres() {
+    let dir = tempfile::tempdir().unwrap();
+    let stl = dir.path().join("cube_mm.stl");
+    std::fs::write(&stl, cube_stl(80.0)).unwrap();
+    let s = stl.to_str().unwrap();
+    for flags in [["--units", "mm"], ["--scale", "0.001"]] {
+        let j = dir.path().join("c.json");
+        let mut args = vec!["mesh", "--mesh", s, "--json", j.to_str().unwrap()];
+        args.extend(flags);
+        let (code, _, err) = run(&args);
+        assert_eq!(code, 0, "{flags:?}: {err}");
+        let r = &json(&j)["results"];
+        for k in 0..3 {
+            assert!(f(&r["bounding_box"]["min"][k]).abs() < 1e-12, "{r}");
+            assert!(
+                (f(&r["bounding_box"]["max"][k]) - 0.08).abs() < 1e-12,
+                "{r}"
+            );
+        }
+        assert!(
+            (f(&r["volume"]) / 0.08f64.powi(3) - 1.0).abs() < 1e-9,
+            "{r}"
+        );
+    }
+    let j = dir.path().join("s.json");
+    let o = bin()
+        .args(["static", "--mesh", s, "--units", "cm", "--scale", "0.1"])
+        .args(["--json", j.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_ok(&o);
+    assert!((f(&json(&j)["results"]["volume"]) / 0.08f64.powi(3) - 1.0).abs() < 1e-9);
+    for (args, needle) in [
+        (vec!["mesh", "--mesh", s, "--units", "km"], "km"),
+        (vec!["mesh", "--mesh", s, "--scale", "-1"], "scale = -1"),
+        (
+            vec!["mesh", "--mesh", s, "--scale", "1e-320"],
+            "beyond double precision",
+        ),
+        (
+            vec![
+                "mesh", "--shape", "sphere", "--radius", "1", "--units", "mm",
+            ],
+            "--mesh file",
+        ),
+        (
+            vec!["static", "--object", "orange", "--units", "mm"],
+            "built-in object orange",
+        ),
+    ] {
+        let (code, _, err) = run(&args);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
     }
 }

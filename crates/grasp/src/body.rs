@@ -29,6 +29,84 @@ pub struct BodySpec {
     pub density: Option<f64>,
     /// Total weight, N: sets ρ = W / (g V) (default: from the density).
     pub weight: Option<f64>,
+    /// Unit of the coordinates in the mesh file: "mm", "cm" or "m" (default: m). Scans usually
+    /// come in mm.
+    pub units: Option<Units>,
+    /// Factor applied to the mesh file's coordinates after `units` (default: 1).
+    pub scale: Option<f64>,
+}
+
+/// Unit of the coordinates in a mesh or surface file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Units {
+    /// Millimetres.
+    Mm,
+    /// Centimetres.
+    Cm,
+    /// Metres.
+    M,
+}
+
+impl Units {
+    /// Metres per unit.
+    pub fn metres(self) -> f64 {
+        match self {
+            Units::Mm => 1e-3,
+            Units::Cm => 1e-2,
+            Units::M => 1.0,
+        }
+    }
+}
+
+impl std::str::FromStr for Units {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "mm" => Ok(Units::Mm),
+            "cm" => Ok(Units::Cm),
+            "m" => Ok(Units::M),
+            _ => Err(format!("unknown unit {s:?} (mm, cm or m)")),
+        }
+    }
+}
+
+/// The factor from a file's coordinates to metres: `units` (default m) times `scale`
+/// (default 1). Errors name the value when the factor is not finite and > 0.
+pub fn file_scale(units: Option<Units>, scale: Option<f64>) -> Result<f64, GraspError> {
+    let s = scale.unwrap_or(1.0);
+    if !(s.is_finite() && s > 0.0) {
+        return Err(GraspError::input(format!(
+            "scale = {s}: the scale factor must be finite and > 0 (dimensionless)"
+        )));
+    }
+    let f = units.map_or(1.0, Units::metres) * s;
+    if !(f.is_normal() && f.is_finite()) {
+        return Err(GraspError::input(format!(
+            "scale = {s} with units {units:?}: the factor to metres, {f:e}, is beyond double precision"
+        )));
+    }
+    Ok(f)
+}
+
+fn scale_nodes(nodes: &mut [[f64; 3]], factor: f64) {
+    if factor != 1.0 {
+        for p in nodes {
+            for c in p {
+                *c *= factor;
+            }
+        }
+    }
+}
+
+/// Reads a surface file and multiplies its coordinates by `factor` (see [`file_scale`]).
+pub fn read_surface_scaled(
+    path: &Path,
+    factor: f64,
+) -> Result<softgrasp_mesh::SurfaceMesh, GraspError> {
+    let mut s = surface_io::read_surface(path)?;
+    scale_nodes(&mut s.nodes, factor);
+    Ok(s)
 }
 
 /// A loaded body.
@@ -58,10 +136,15 @@ pub const FILE_DEFAULT: Material = Material {
     density: 1000.0,
 };
 
-/// Reads a closed surface file and tetrahedralizes it at `size` (default: an eighth of the
-/// smallest side of its bounding box).
-pub fn tetrahedralize_surface(path: &Path, size: Option<Size>) -> Result<TetMesh, GraspError> {
-    let s = surface_io::read_surface(path)?;
+/// Reads a closed surface file, scales its coordinates by `factor` (see [`file_scale`]) and
+/// tetrahedralizes it at `size` (m; default: an eighth of the smallest side of its bounding
+/// box).
+pub fn tetrahedralize_surface(
+    path: &Path,
+    size: Option<Size>,
+    factor: f64,
+) -> Result<TetMesh, GraspError> {
+    let s = read_surface_scaled(path, factor)?;
     let sdf = generate::surface_signed_distance(&s)
         .map_err(|e| GraspError::input(format!("surface {}: {e}", path.display())))?;
     let (lo, hi) = sdf.bounding_box();
@@ -76,7 +159,8 @@ pub fn tetrahedralize_surface(path: &Path, size: Option<Size>) -> Result<TetMesh
 /// - `object`: the Table 2.1 preset ([`objects`]), meshed at `edge` and resting on z = 0;
 ///   its E, ν, density and object–finger μ, each overridable.
 /// - `mesh`: a volume mesh read and validated by `softgrasp_mesh::io::read_mesh`, or a closed
-///   surface tetrahedralized at `edge`; material from the overrides or [`FILE_DEFAULT`].
+///   surface tetrahedralized at `edge`, its coordinates in `units` times `scale` (see
+///   [`file_scale`]); material from the overrides or [`FILE_DEFAULT`].
 /// - neither: `default_object` if given, else an error.
 ///
 /// Every failure names the object, file, line, element or key.
@@ -106,6 +190,11 @@ pub fn load(spec: &BodySpec, default_object: Option<&str>) -> Result<Body, Grasp
             )))
         }
         (None, Some(obj)) => {
+            if spec.units.is_some() || spec.scale.is_some() {
+                return Err(GraspError::input(format!(
+                    "units and scale apply to a mesh file, not to the built-in object {obj}"
+                )));
+            }
             let p = objects::preset(obj)?;
             let mesh = p
                 .mesh(spec.edge)
@@ -118,8 +207,9 @@ pub fn load(spec: &BodySpec, default_object: Option<&str>) -> Result<Body, Grasp
             )
         }
         (Some(path), None) => {
+            let factor = file_scale(spec.units, spec.scale)?;
             let mesh = if surface_io::is_surface_path(path) {
-                tetrahedralize_surface(path, spec.edge.map(Size::Edge))?
+                tetrahedralize_surface(path, spec.edge.map(Size::Edge), factor)?
             } else {
                 if spec.edge.is_some() {
                     return Err(GraspError::input(format!(
@@ -129,14 +219,16 @@ pub fn load(spec: &BodySpec, default_object: Option<&str>) -> Result<Body, Grasp
                 }
                 // Name the file once: I/O and format errors already carry the path,
                 // validation errors (element/node) do not.
-                softgrasp_mesh::io::read_mesh(path).map_err(|e| {
+                let mut mesh = softgrasp_mesh::io::read_mesh(path).map_err(|e| {
                     let (msg, file) = (e.to_string(), path.display().to_string());
                     if msg.contains(&file) {
                         GraspError::input(msg)
                     } else {
                         GraspError::input(format!("{file}: {msg}"))
                     }
-                })?
+                })?;
+                scale_nodes(&mut mesh.nodes, factor);
+                mesh
             };
             let name = path
                 .file_name()

@@ -3,9 +3,11 @@
 //! and element quality; write the mesh (`-o`, by extension) and a JSON summary (`--json`).
 //! See docs/commands/mesh.md.
 
+use crate::body::FileUnits;
 use crate::common::{ensure_finite, write_json, Ctx};
 use anyhow::{bail, Context};
 use serde::Serialize;
+use softgrasp::grasp::body;
 use softgrasp::mesh::generate::{self, Planar, Primitive, Size};
 use softgrasp::mesh::quality::{tet_quality, tri_quality, TetQuality, TriQuality};
 use softgrasp::mesh::{surface_io, TetMesh, TriMesh};
@@ -49,9 +51,18 @@ pub struct Args {
     #[arg(long, conflicts_with = "input")]
     pub object: Option<String>,
     /// Mesh file to read (.msh, .vtk, .vtu, .mesh, .node) or closed surface to tetrahedralize
-    /// (.stl ASCII/binary, .obj, .ply ASCII/binary little-endian).
-    #[arg(long, short = 'i')]
+    /// (.stl ASCII/binary, .obj, .ply ASCII/binary little-endian). `--mesh` as on every other
+    /// command; `--input`/`-i` is kept as an alias.
+    #[arg(
+        long = "mesh",
+        short = 'm',
+        value_name = "FILE",
+        visible_alias = "input",
+        short_alias = 'i'
+    )]
     pub input: Option<PathBuf>,
+    #[command(flatten)]
+    pub units: FileUnits,
     /// Radius in m (sphere, cylinder, dome base, disc).
     #[arg(long, allow_negative_numbers = true)]
     pub radius: Option<f64>,
@@ -102,6 +113,8 @@ struct Inputs {
     input: Option<String>,
     edge: Option<f64>,
     target_nodes: Option<usize>,
+    /// Factor from the file's coordinates to metres (--units × --scale; files only).
+    scale_to_metres: Option<f64>,
 }
 
 #[derive(Serialize)]
@@ -139,10 +152,6 @@ struct Results2d {
     min_angle_deg: f64,
     max_angle_deg: f64,
     quality: TriQuality,
-}
-
-fn tetrahedralize_surface(path: &Path, size: Option<Size>) -> anyhow::Result<TetMesh> {
-    Ok(softgrasp::grasp::body::tetrahedralize_surface(path, size)?)
 }
 
 fn need(v: Option<f64>, flag: &str, shape: &str) -> anyhow::Result<f64> {
@@ -261,6 +270,9 @@ pub fn run(args: Args, ctx: &Ctx) -> anyhow::Result<ExitCode> {
         }
     }
     let size = args.edge.map(Size::Edge).or(args.nodes.map(Size::Nodes));
+    if args.input.is_none() && (args.units.units.is_some() || args.units.scale.is_some()) {
+        bail!("--units/--scale apply to a --mesh file, not to a generated shape or object");
+    }
     let t0 = std::time::Instant::now();
     let spinner = ctx.spinner("meshing");
     let mut inputs = Inputs {
@@ -270,6 +282,7 @@ pub fn run(args: Args, ctx: &Ctx) -> anyhow::Result<ExitCode> {
         input: args.input.as_ref().map(|p| p.display().to_string()),
         edge: args.edge,
         target_nodes: args.nodes,
+        scale_to_metres: None,
     };
     let (mesh3, analytic): (Option<TetMesh>, Option<f64>);
     let mut mesh2: Option<(TriMesh, f64)> = None;
@@ -312,10 +325,12 @@ pub fn run(args: Args, ctx: &Ctx) -> anyhow::Result<ExitCode> {
         );
         analytic = Some(p.shape.volume());
     } else if let Some(path) = &args.input {
+        let factor = args.units.factor()?;
+        inputs.scale_to_metres = Some(factor);
         if surface_io::is_surface_path(path) {
             inputs.source = "surface".into();
-            let m = tetrahedralize_surface(path, size)?;
-            let s = surface_io::read_surface(path)?;
+            let m = body::tetrahedralize_surface(path, size, factor)?;
+            let s = body::read_surface_scaled(path, factor)?;
             analytic = Some(generate::surface_signed_distance(&s)?.enclosed_volume());
             mesh3 = Some(m);
         } else {
@@ -326,15 +341,19 @@ pub fn run(args: Args, ctx: &Ctx) -> anyhow::Result<ExitCode> {
                     path.display()
                 );
             }
-            mesh3 = Some(
-                softgrasp::mesh::io::read_mesh(path)
-                    .with_context(|| format!("reading {}", path.display()))?,
-            );
+            let mut m = softgrasp::mesh::io::read_mesh(path)
+                .with_context(|| format!("reading {}", path.display()))?;
+            for p in &mut m.nodes {
+                for c in p {
+                    *c *= factor;
+                }
+            }
+            mesh3 = Some(m);
             analytic = None;
         }
     } else {
         bail!(
-            "nothing to mesh: give --shape, --object ({}) or --input FILE",
+            "nothing to mesh: give --shape, --object ({}) or --mesh FILE",
             softgrasp::grasp::objects::NAMES.join(", ")
         );
     }

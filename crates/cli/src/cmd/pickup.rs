@@ -27,6 +27,8 @@ pub struct Args {
     /// Edge length of a generated mesh, m [the preset's].
     #[arg(long, allow_negative_numbers = true)]
     pub edge: Option<f64>,
+    #[command(flatten)]
+    pub units: crate::body::FileUnits,
     /// Young's modulus E, Pa [the preset's; 2.5e5 for a file].
     #[arg(long, allow_negative_numbers = true)]
     pub young: Option<f64>,
@@ -158,6 +160,8 @@ fn settings_from(a: &Args) -> anyhow::Result<PickupSettings> {
         };
     }
     set_opt!(s.body.edge, a.edge);
+    set_opt!(s.body.units, a.units.units);
+    set_opt!(s.body.scale, a.units.scale);
     set_opt!(s.body.young, a.young);
     set_opt!(s.body.poisson, a.poisson);
     if a.density.is_some() {

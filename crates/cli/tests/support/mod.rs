@@ -65,3 +65,35 @@ pub fn assert_exit2_nothing_written(out: &Output, needle: &str, dir: &Path, keep
     keep.sort();
     assert_eq!(left, keep, "files left behind after exit 2 ({err})");
 }
+
+/// An ASCII STL of the cube `[0, side]³`: 12 triangles, outward (right-hand rule).
+pub fn cube_stl(side: f64) -> String {
+    let p = |i: usize| {
+        [
+            side * (i & 1) as f64,
+            side * ((i >> 1) & 1) as f64,
+            side * ((i >> 2) & 1) as f64,
+        ]
+    };
+    let quads = [
+        [0, 2, 3, 1],
+        [4, 5, 7, 6],
+        [0, 1, 5, 4],
+        [2, 6, 7, 3],
+        [0, 4, 6, 2],
+        [1, 3, 7, 5],
+    ];
+    let mut s = String::from("solid c\n");
+    for q in quads {
+        for t in [[q[0], q[1], q[2]], [q[0], q[2], q[3]]] {
+            s += "facet normal 0 0 0\nouter loop\n";
+            for i in t {
+                let v = p(i);
+                s += &format!("vertex {} {} {}\n", v[0], v[1], v[2]);
+            }
+            s += "endloop\nendfacet\n";
+        }
+    }
+    s += "endsolid c\n";
+    s
+}
