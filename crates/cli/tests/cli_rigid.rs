@@ -223,3 +223,22 @@ fn wrong_length_positions_are_errors_not_truncated() {
         );
     }
 }
+
+/// Regression (issue #14): μ = 1e308 overflowed inside the SVD of the ε-quality rank test,
+/// which panicked on the NaN (exit 101). Now the run ends with an outcome (not a panic) and
+/// never claims success with such cones.
+#[test]
+fn huge_friction_is_not_a_panic() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("mu.toml");
+    let ex = run(&["grasp2d", "--print-example"]);
+    let text = String::from_utf8(ex.stdout)
+        .unwrap()
+        .replace("mu = 0.8", "mu = 1e308");
+    assert!(text.contains("mu = 1e308"));
+    std::fs::write(&p, text).unwrap();
+    let out = run(&["grasp2d", p.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(matches!(out.status.code(), Some(1 | 2)), "{err}");
+}

@@ -136,7 +136,13 @@ fn rank_of(cols: &[Vec<f64>], m: usize) -> usize {
     if cols.is_empty() {
         return 0;
     }
-    let a = DMatrix::from_fn(m, cols.len(), |r, c| cols[c][r]);
+    // The rank does not depend on the scale: divide by the largest entry first, so that huge
+    // wrenches (μ = 1e308) do not overflow inside the SVD (whose NaN panicked).
+    let amax = cols.iter().flatten().fold(0.0f64, |a, v| a.max(v.abs()));
+    if !(amax.is_finite() && amax > 0.0) {
+        return 0;
+    }
+    let a = DMatrix::from_fn(m, cols.len(), |r, c| cols[c][r] / amax);
     let sv = a.singular_values();
     let smax = sv.max();
     sv.iter().filter(|&&s| s > 1e-9 * smax.max(1e-300)).count()
