@@ -237,3 +237,36 @@ fn results_are_identical_for_one_and_two_threads() {
     }
     assert_eq!(res[0], res[1]);
 }
+
+/// Regression (issue #14): a density beyond double precision gave a non-finite forward check;
+/// the recovered mesh and plots were written before the JSON was refused. Now exit 2 naming
+/// the non-finite value, and none of the -o, --out or --json files exists.
+#[test]
+fn non_finite_result_exits_2_and_writes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let mesh = dir.path().join("block.vtk");
+    write_block(&mesh);
+    let out = bin()
+        .args([
+            "rest-shape",
+            "--no-analysis",
+            "--density",
+            "1e300",
+            "--mesh",
+        ])
+        .arg(&mesh)
+        .arg("-o")
+        .arg(dir.path().join("r.vtu"))
+        .arg("--out")
+        .arg(dir.path().join("plots"))
+        .arg("--json")
+        .arg(dir.path().join("r.json"))
+        .output()
+        .unwrap();
+    assert!(
+        out.stdout.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    assert_exit2_nothing_written(&out, "the result is not finite", dir.path(), &["block.vtk"]);
+}
