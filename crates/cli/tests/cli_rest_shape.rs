@@ -270,3 +270,39 @@ fn non_finite_result_exits_2_and_writes_nothing() {
     );
     assert_exit2_nothing_written(&out, "the result is not finite", dir.path(), &["block.vtk"]);
 }
+
+/// Issue #14: a negative tolerance, damping or g was refused by the argument parser as
+/// "unexpected argument '-1' found", naming neither the flag nor the rule; now the message
+/// names the setting and its range.
+#[test]
+fn negative_settings_are_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let mesh = dir.path().join("block.vtk");
+    write_block(&mesh);
+    for (flag, value, needle) in [
+        ("--tol", "-1", "tol = -1 must be finite and ≥ 0"),
+        (
+            "--verify-tol",
+            "-0.001",
+            "verify_tol = -0.001 must be finite",
+        ),
+        ("--r", "-0.5", "damping r = -0.5 must lie in (0, 1]"),
+        ("--g", "-9.8", "--g -9.8"),
+    ] {
+        let out = bin()
+            .args([
+                "rest-shape",
+                "--solver",
+                "fixed-point",
+                flag,
+                value,
+                "--mesh",
+            ])
+            .arg(&mesh)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{flag} {value}: {err}");
+        assert!(err.contains(needle), "{flag} {value}: {err}");
+    }
+}

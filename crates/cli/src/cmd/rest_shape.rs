@@ -79,16 +79,36 @@ pub struct Args {
     #[arg(long, value_enum, default_value_t = SolverArg::Newton)]
     pub solver: SolverArg,
     /// Fixed-point damping r ∈ (0, 1] (dimensionless), or "auto" for r* of the §3.5 analysis.
-    #[arg(long = "r", value_name = "VALUE|auto", default_value = "1")]
+    #[arg(
+        long = "r",
+        value_name = "VALUE|auto",
+        default_value = "1",
+        allow_negative_numbers = true
+    )]
     pub r: String,
     /// Absolute stopping tolerance on ‖Δ⁽ᵏ⁺¹⁾ − Δ⁽ᵏ⁾‖₂ in m (the thesis used 1e-6).
-    #[arg(long, value_name = "M", default_value_t = 1e-6)]
+    #[arg(
+        long,
+        value_name = "M",
+        default_value_t = 1e-6,
+        allow_negative_numbers = true
+    )]
     pub tol: f64,
     /// Relative stopping tolerance on ‖Δ⁽ᵏ⁺¹⁾ − Δ⁽ᵏ⁾‖₂ / ‖Δ‖₂ (dimensionless).
-    #[arg(long, value_name = "X", default_value_t = 1e-6)]
+    #[arg(
+        long,
+        value_name = "X",
+        default_value_t = 1e-6,
+        allow_negative_numbers = true
+    )]
     pub rel_tol: f64,
     /// Required relative error of the forward check for "converged" (dimensionless).
-    #[arg(long, value_name = "X", default_value_t = 1e-8)]
+    #[arg(
+        long,
+        value_name = "X",
+        default_value_t = 1e-8,
+        allow_negative_numbers = true
+    )]
     pub verify_tol: f64,
     /// Maximum number of iterations (count).
     #[arg(long, value_name = "N", default_value_t = 200)]
@@ -100,7 +120,12 @@ pub struct Args {
     #[arg(long, value_enum, default_value_t = LoadArg::Observed)]
     pub load: LoadArg,
     /// Gravitational acceleration in m/s², acting along −z.
-    #[arg(long = "g", value_name = "M_S2", default_value_t = 9.8)]
+    #[arg(
+        long = "g",
+        value_name = "M_S2",
+        default_value_t = 9.8,
+        allow_negative_numbers = true
+    )]
     pub g: f64,
     /// Skip the §3.5 convergence analysis (it costs a few solves per Krylov step).
     #[arg(long)]
