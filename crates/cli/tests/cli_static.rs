@@ -283,6 +283,23 @@ fn non_finite_results_exit_2_and_leave_no_file() {
     }
 }
 
+/// `static --mesh MESH --young E --json …` that must succeed: its output and JSON results.
+fn static_with_young(dir: &Path, mesh: &Path, young: &str) -> (Output, serde_json::Value) {
+    let js = dir.join(format!("e{young}.json"));
+    let o = run(&[
+        "static",
+        "--mesh",
+        mesh.to_str().unwrap(),
+        "--young",
+        young,
+        "--json",
+        js.to_str().unwrap(),
+    ]);
+    assert_ok(&o);
+    let r = json(&js)["results"].clone();
+    (o, r)
+}
+
 /// Regression (issue #14): `--young 1e200` printed `max |u| = 0` (the squared components
 /// underflow) and `--young 1e-300` printed `inf`. Linear elasticity scales u with 1/E exactly:
 /// both are compared with the E = 1e3 answer scaled by hand.
@@ -291,18 +308,7 @@ fn displacement_norm_is_scaled_at_extreme_moduli() {
     let dir = tempfile::tempdir().unwrap();
     let (mesh_path, _) = write_box(dir.path(), [0.1, 0.1, 0.1], [2, 2, 2]);
     let umax = |young: &str| {
-        let js = dir.path().join(format!("u{young}.json"));
-        let o = run(&[
-            "static",
-            "--mesh",
-            mesh_path.to_str().unwrap(),
-            "--young",
-            young,
-            "--json",
-            js.to_str().unwrap(),
-        ]);
-        assert_ok(&o);
-        let r = json(&js)["results"].clone();
+        let (_, r) = static_with_young(dir.path(), &mesh_path, young);
         let v: Vec<f64> = (0..3)
             .map(|k| f(&r["max_displacement_vector"][k]))
             .collect();
@@ -334,20 +340,9 @@ fn beyond_linear_elasticity_is_flagged_on_a_soft_body_only() {
     let (mesh_path, _) = write_box(dir.path(), [0.1, 0.1, 0.1], [2, 2, 2]);
     let mut strain = Vec::new();
     for (young, beyond) in [("1e3", true), ("1e7", false)] {
-        let js = dir.path().join(format!("l{young}.json"));
-        let o = run(&[
-            "static",
-            "--mesh",
-            mesh_path.to_str().unwrap(),
-            "--young",
-            young,
-            "--json",
-            js.to_str().unwrap(),
-        ]);
-        assert_ok(&o);
+        let (o, r) = static_with_young(dir.path(), &mesh_path, young);
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(err.contains("beyond linear elasticity"), beyond, "{err}");
-        let r = json(&js)["results"].clone();
         assert_eq!(r["beyond_linear_elasticity"], beyond, "{r}");
         strain.push(f(&r["linearity"]["max_principal_strain"]));
     }

@@ -1,6 +1,6 @@
 //! `softgrasp study NAME`: the pickup studies of SPEC §9 (see docs/commands/study.md). Each
 //! prints its table and writes JSON (`--json`) and a plot (`--out`).
-use crate::common::{write_json, Ctx};
+use crate::common::{ensure_finite, write_json, Ctx};
 use anyhow::Context;
 use softgrasp::grasp::pickup::PickupSettings;
 use softgrasp::grasp::study::{self, Row};
@@ -109,6 +109,7 @@ pub fn run(a: Args, ctx: &Ctx) -> anyhow::Result<ExitCode> {
     })?;
     sp.finish_and_clear();
     let secs = t0.elapsed().as_secs_f64();
+    ensure_finite(&format!("study {:?}", a.name), &rows)?;
     print_table(a.name, &rows, ctx);
     if let Some(dir) = &a.out {
         let n = write_plots(a.name, &rows, dir)?;
