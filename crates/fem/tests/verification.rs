@@ -894,3 +894,31 @@ fn static_solve_balances_loads() {
     let ry: f64 = s2.reactions.iter().map(|r| r[1]).sum();
     assert!((ry - w2).abs() < 1e-9 * w2, "{ry} vs {w2}");
 }
+
+/// Regression (issue #14): E = 1e308 overflows the assembled K (inf/NaN entries), which was
+/// reported as "node 0 axis 0 has no stiffness: the node belongs to no element". Now the
+/// error names the overflow; E = 1e300 on the same mesh still solves.
+#[test]
+fn an_overflowing_stiffness_is_named_as_such() {
+    let mesh = box_mesh([0.1, 0.1, 0.1], [2, 2, 2]);
+    let solve = |young: f64| {
+        let mut fixed = FixedDofs::for_mesh(&mesh);
+        fixed.fix_where(|p| p[2] <= 1e-12, &[0, 1, 2]).unwrap();
+        static_solve(&StaticProblem {
+            mesh: &mesh,
+            material: Material {
+                youngs_modulus: young,
+                ..mat()
+            },
+            fixed,
+            loads: vec![0.0; 3 * mesh.nodes.len()],
+            gravity: Some([0.0, 0.0, -9.8]),
+        })
+    };
+    let e = solve(1e308).unwrap_err().to_string();
+    assert!(
+        e.contains("stiffness overflows") && !e.contains("no stiffness"),
+        "{e}"
+    );
+    assert!(solve(1e300).is_ok());
+}
