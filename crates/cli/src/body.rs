@@ -45,8 +45,8 @@ pub struct FileUnits {
 impl FileUnits {
     /// The factor from the file's coordinates to metres (exit 2 when not finite and > 0).
     pub fn factor(&self) -> anyhow::Result<f64> {
-        Ok(softgrasp::grasp::body::file_scale(self.units, self.scale)
-            .map_err(|e| anyhow::anyhow!("--scale/--units: {e}"))?)
+        softgrasp::grasp::body::file_scale(self.units, self.scale)
+            .map_err(|e| anyhow::anyhow!("--scale/--units: {e}"))
     }
 }
 

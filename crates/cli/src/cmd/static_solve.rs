@@ -407,7 +407,8 @@ pub fn run(args: Args, ctx: &Ctx) -> anyhow::Result<ExitCode> {
     let (umax, unode) = max_norm(&sol.displacement);
     let (mut vmax, mut velem) = (0.0, 0);
     for (e, &v) in sol.von_mises.iter().enumerate() {
-        if !(v <= vmax) {
+        // a NaN is kept, so that it cannot hide behind a finite maximum
+        if v.is_nan() || v > vmax {
             vmax = v;
             velem = e;
         }
