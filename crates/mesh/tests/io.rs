@@ -224,6 +224,30 @@ fn vtu_writer_rejects_wrong_field_length() {
     assert!(!d.path().join("x.vtu").exists());
 }
 
+/// Regression (issue #14): a NaN field entry was reported as "invalid meshing parameter",
+/// heading an output error with a stage that did not run.
+#[test]
+fn vtu_writer_names_a_non_finite_field_as_an_output_error() {
+    let d = tmp();
+    let m = valid_cube(1, 1.0, 0.0);
+    let mut t = vec![1.0; 8];
+    t[5] = f64::NAN;
+    let e = err_string(vtu::write_vtu(
+        &d.path().join("x.vtu"),
+        &m,
+        &[vtu::Field {
+            name: "t",
+            data: vtu::FieldData::Scalar(&t),
+        }],
+        &[],
+    ));
+    assert_eq!(
+        e,
+        "cannot write the output: field 't': entry 5 is not finite"
+    );
+    assert!(!d.path().join("x.vtu").exists());
+}
+
 #[test]
 fn vtu_tri_and_pvd_round_trip() {
     let d = tmp();
