@@ -237,3 +237,72 @@ fn results_are_identical_for_one_and_two_threads() {
     }
     assert_eq!(res[0], res[1]);
 }
+
+/// Regression (issue #14): a density beyond double precision gave a non-finite forward check;
+/// the recovered mesh and plots were written before the JSON was refused. Now exit 2 naming
+/// the non-finite value, and none of the -o, --out or --json files exists.
+#[test]
+fn non_finite_result_exits_2_and_writes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let mesh = dir.path().join("block.vtk");
+    write_block(&mesh);
+    let out = bin()
+        .args([
+            "rest-shape",
+            "--no-analysis",
+            "--density",
+            "1e300",
+            "--mesh",
+        ])
+        .arg(&mesh)
+        .arg("-o")
+        .arg(dir.path().join("r.vtu"))
+        .arg("--out")
+        .arg(dir.path().join("plots"))
+        .arg("--json")
+        .arg(dir.path().join("r.json"))
+        .output()
+        .unwrap();
+    assert!(
+        out.stdout.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    assert_exit2_nothing_written(&out, "the result is not finite", dir.path(), &["block.vtk"]);
+}
+
+/// Issue #14: a negative tolerance, damping or g was refused by the argument parser as
+/// "unexpected argument '-1' found", naming neither the flag nor the rule; now the message
+/// names the setting and its range.
+#[test]
+fn negative_settings_are_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let mesh = dir.path().join("block.vtk");
+    write_block(&mesh);
+    for (flag, value, needle) in [
+        ("--tol", "-1", "tol = -1 must be finite and ≥ 0"),
+        (
+            "--verify-tol",
+            "-0.001",
+            "verify_tol = -0.001 must be finite",
+        ),
+        ("--r", "-0.5", "damping r = -0.5 must lie in (0, 1]"),
+        ("--g", "-9.8", "--g -9.8"),
+    ] {
+        let out = bin()
+            .args([
+                "rest-shape",
+                "--solver",
+                "fixed-point",
+                flag,
+                value,
+                "--mesh",
+            ])
+            .arg(&mesh)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{flag} {value}: {err}");
+        assert!(err.contains(needle), "{flag} {value}: {err}");
+    }
+}
