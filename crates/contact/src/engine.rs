@@ -2521,6 +2521,7 @@ impl<const D: usize> Engine<D> {
         let t_end = st.param + stage.length.max(0.0);
         let eps_t = 1e-13 * (1.0 + t_end.abs());
         let mut stuck = 0usize;
+        let mut creep = 0usize;
         let mut increments = 0usize;
         let mut inc_h = self.settings.increment_fraction * stage.length;
         // Modes of the last accepted state, restored before an increment (the mode search
@@ -2690,6 +2691,7 @@ impl<const D: usize> Engine<D> {
                         None
                     };
                     self.accumulate(st, sm.as_ref(), &mut s1);
+                    let dt = s1.param - st.param;
                     *st = s1;
                     segments += 1;
                     stuck = 0;
@@ -2699,6 +2701,43 @@ impl<const D: usize> Engine<D> {
                     accepted_events = events.len();
                     if self.settings.record_states && events.len() > n_ev {
                         states.push(st.clone());
+                    }
+                    // Creep: steps of round-off length without events (an event function
+                    // pinned at its boundary) make no progress worth the solves; after 50 in a
+                    // row, an increment with all modes unknown steps past.
+                    if dt <= 1e-9 * stage.length && events.len() == n_ev {
+                        creep += 1;
+                    } else {
+                        creep = 0;
+                    }
+                    if creep >= 50 {
+                        creep = 0;
+                        match try_increment(
+                            st,
+                            &mut events,
+                            &mut solves,
+                            &accepted_contacts,
+                            accepted_events,
+                        ) {
+                            IncrementOutcome::Accepted(s1) => {
+                                *st = *s1;
+                                increments += 1;
+                                segments += 1;
+                                worst = worst_of(worst, self.invariants(st));
+                                accepted_contacts = st.contacts.clone();
+                                accepted_events = events.len();
+                                if self.settings.record_states {
+                                    states.push(st.clone());
+                                }
+                            }
+                            IncrementOutcome::Limit => {
+                                break Status::Unsupported {
+                                    would: Would::Slide,
+                                    param: st.param,
+                                }
+                            }
+                            IncrementOutcome::Failed => {}
+                        }
                     }
                 }
                 None => {
