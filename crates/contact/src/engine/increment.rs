@@ -714,6 +714,21 @@ impl<const D: usize> Engine<D> {
                     return Err(Stall::Diverged);
                 }
                 if res <= tol {
+                    #[cfg(test)]
+                    {
+                        // Test hook: the Jacobian against central differences at the solution.
+                        let (err, scale) =
+                            self.fd_check(nodes, z, u_ext, f_ext, target, &mblk, &jacobian(&ev));
+                        let count = |b: Branch| ev.blocks.iter().filter(|x| x.2 == b).count();
+                        tests::FD_LOG.with(|l| {
+                            l.borrow_mut().push((
+                                err,
+                                scale,
+                                count(Branch::Stick),
+                                count(Branch::Slip),
+                            ))
+                        });
+                    }
                     return Ok(ev);
                 }
                 let jac = jacobian(&ev);
@@ -810,5 +825,91 @@ impl<const D: usize> Engine<D> {
             }
             Err(stall) => Err(stall),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::block::{box_tets, graded, graded_sym};
+    use crate::obstacle::{Role, Shape};
+    use crate::ElasticBody;
+    use nalgebra::Vector3;
+    use std::cell::RefCell;
+
+    thread_local! {
+        /// (max |J − J_fd|, max |J|, stick nodes, slip nodes) of each converged increment.
+        pub(super) static FD_LOG: RefCell<Vec<(f64, f64, usize, usize)>> =
+            const { RefCell::new(Vec::new()) };
+    }
+
+    /// The generalized Jacobian of the increment equations (normal and tangential
+    /// Alart–Curnier functions, sphere curvature, slip and stick branches, rigid modes absent:
+    /// a clamped block) agrees with central differences at every converged increment of a
+    /// frictional sphere drag into partial slip.
+    #[test]
+    fn increment_jacobian_matches_finite_differences() {
+        let (r, a_t) = (0.05, 0.005);
+        let h0 = a_t / 3.0;
+        let l = 8.0 * a_t;
+        let xs = graded_sym(h0, 5, 1.6, l);
+        let zs: Vec<f64> = graded(h0, 5, 1.6, l).iter().rev().map(|z| -z).collect();
+        let mesh = box_tets(&xs, &xs, &zs);
+        let mat = softgrasp_fem::Material::new(1e5, 0.3, 1000.0).unwrap();
+        let k = softgrasp_fem::assembly::assemble_stiffness(&mesh, &mat).unwrap();
+        let mut fixed = Vec::new();
+        let mut cand = Vec::new();
+        for (i, x) in mesh.nodes.iter().enumerate() {
+            if x[2] <= -l + 1e-12 {
+                fixed.extend([3 * i, 3 * i + 1, 3 * i + 2]);
+            }
+            if x[2] == 0.0 && (x[0] * x[0] + x[1] * x[1]).sqrt() <= 1.5 * a_t {
+                cand.push(i);
+            }
+        }
+        let body = ElasticBody {
+            stiffness: k,
+            positions: mesh
+                .nodes
+                .iter()
+                .map(|p| Vector3::new(p[0], p[1], p[2]))
+                .collect(),
+            fixed_dofs: fixed,
+            load: vec![0.0; 3 * mesh.nodes.len()],
+            candidates: cand,
+        };
+        let sphere = Obstacle {
+            name: "indenter".into(),
+            shape: Shape::Sphere {
+                center: Vector3::new(0.0, 0.0, r),
+                radius: r,
+            },
+            friction: 0.0,
+            role: Role::Finger(0),
+        };
+        let mut eng =
+            Engine::new(body.condense().unwrap(), vec![sphere], Settings::default()).unwrap();
+        let mut st = eng.initial_state();
+        eng.reset_energy(&mut st);
+        let press = Stage::translate(vec![Vector3::new(0.0, 0.0, -1.0)], a_t * a_t / r);
+        assert!(eng.run_stage(&mut st, &press).status.completed());
+        eng.set_friction(0, 0.3, &mut st).unwrap();
+        FD_LOG.with(|l| l.borrow_mut().clear());
+        let drag = Stage::translate(vec![Vector3::new(1.0, 0.0, 0.0)], 4e-5);
+        let res = eng.run_stage_incremental(&mut st, &drag, 4);
+        assert!(res.status.completed(), "{:?}", res.status);
+        let log = FD_LOG.with(|l| l.borrow().clone());
+        assert!(!log.is_empty());
+        assert!(
+            log.iter().any(|&(_, _, stick, slip)| stick > 0 && slip > 0),
+            "partial slip expected: {log:?}"
+        );
+        for (err, scale, _, _) in &log {
+            assert!(
+                *err <= 1e-6 * scale,
+                "|J − J_fd| {err:e} of {scale:e}: {log:?}"
+            );
+        }
+        eprintln!("FD checks (err, max |J|, stick, slip): {log:?}");
     }
 }
