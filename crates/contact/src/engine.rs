@@ -2612,42 +2612,51 @@ impl<const D: usize> Engine<D> {
             }
             IncrementOutcome::Failed
         };
+        // A pending increment and the status to end with when it fails (`None`: go on).
+        let mut pending: Option<Option<Status>> = None;
         let status = loop {
+            if let Some(on_fail) = pending.take() {
+                match try_increment(
+                    st,
+                    &mut events,
+                    &mut solves,
+                    &accepted_contacts,
+                    accepted_events,
+                ) {
+                    IncrementOutcome::Accepted(s1) => {
+                        *st = *s1;
+                        increments += 1;
+                        segments += 1;
+                        stuck = 0;
+                        worst = worst_of(worst, self.invariants(st));
+                        accepted_contacts = st.contacts.clone();
+                        accepted_events = events.len();
+                        if self.settings.record_states {
+                            states.push(st.clone());
+                        }
+                    }
+                    IncrementOutcome::Limit => {
+                        break Status::Unsupported {
+                            would: Would::Slide,
+                            param: st.param,
+                        }
+                    }
+                    IncrementOutcome::Failed => {
+                        if let Some(s) = on_fail {
+                            break s;
+                        }
+                    }
+                }
+            }
             if events.len() >= self.settings.max_events {
                 break Status::MaxEvents { param: st.param };
             }
             let n_ev = events.len();
             let rates = match self.mode_search(st, stage, &mut events, &mut solves) {
                 Ok(r) => r,
-                Err(Status::ModeSearchFailed { param }) => {
-                    match try_increment(
-                        st,
-                        &mut events,
-                        &mut solves,
-                        &accepted_contacts,
-                        accepted_events,
-                    ) {
-                        IncrementOutcome::Accepted(s1) => {
-                            *st = *s1;
-                            increments += 1;
-                            segments += 1;
-                            stuck = 0;
-                            worst = worst_of(worst, self.invariants(st));
-                            accepted_contacts = st.contacts.clone();
-                            accepted_events = events.len();
-                            if self.settings.record_states {
-                                states.push(st.clone());
-                            }
-                            continue;
-                        }
-                        IncrementOutcome::Limit => {
-                            break Status::Unsupported {
-                                would: Would::Slide,
-                                param,
-                            }
-                        }
-                        IncrementOutcome::Failed => break Status::ModeSearchFailed { param },
-                    }
+                Err(s @ Status::ModeSearchFailed { .. }) => {
+                    pending = Some(Some(s));
+                    continue;
                 }
                 Err(s) => break s,
             };
@@ -2704,7 +2713,8 @@ impl<const D: usize> Engine<D> {
                     }
                     // Creep: steps of round-off length without events (an event function
                     // pinned at its boundary) make no progress worth the solves; after 50 in a
-                    // row, an increment with all modes unknown steps past.
+                    // row, an increment with all modes unknown steps past (on failure the
+                    // creeping path goes on).
                     if dt <= 1e-9 * stage.length && events.len() == n_ev {
                         creep += 1;
                     } else {
@@ -2712,32 +2722,7 @@ impl<const D: usize> Engine<D> {
                     }
                     if creep >= 50 {
                         creep = 0;
-                        match try_increment(
-                            st,
-                            &mut events,
-                            &mut solves,
-                            &accepted_contacts,
-                            accepted_events,
-                        ) {
-                            IncrementOutcome::Accepted(s1) => {
-                                *st = *s1;
-                                increments += 1;
-                                segments += 1;
-                                worst = worst_of(worst, self.invariants(st));
-                                accepted_contacts = st.contacts.clone();
-                                accepted_events = events.len();
-                                if self.settings.record_states {
-                                    states.push(st.clone());
-                                }
-                            }
-                            IncrementOutcome::Limit => {
-                                break Status::Unsupported {
-                                    would: Would::Slide,
-                                    param: st.param,
-                                }
-                            }
-                            IncrementOutcome::Failed => {}
-                        }
+                        pending = Some(None);
                     }
                 }
                 None => {
@@ -2745,41 +2730,18 @@ impl<const D: usize> Engine<D> {
                     // switch; where that finds nothing to switch, or keeps going round, take
                     // an increment with all modes unknown.
                     stuck += 1;
-                    let switched = if stuck > 20 {
-                        false
-                    } else {
-                        self.stuck_switch(st, &rates, stage, t_end, eps_t, &mut events, &mut solves)
-                    };
-                    if !switched {
-                        match try_increment(
+                    let switched = stuck <= 20
+                        && self.stuck_switch(
                             st,
+                            &rates,
+                            stage,
+                            t_end,
+                            eps_t,
                             &mut events,
                             &mut solves,
-                            &accepted_contacts,
-                            accepted_events,
-                        ) {
-                            IncrementOutcome::Accepted(s1) => {
-                                *st = *s1;
-                                increments += 1;
-                                segments += 1;
-                                stuck = 0;
-                                worst = worst_of(worst, self.invariants(st));
-                                accepted_contacts = st.contacts.clone();
-                                accepted_events = events.len();
-                                if self.settings.record_states {
-                                    states.push(st.clone());
-                                }
-                            }
-                            IncrementOutcome::Limit => {
-                                break Status::Unsupported {
-                                    would: Would::Slide,
-                                    param: st.param,
-                                }
-                            }
-                            IncrementOutcome::Failed => {
-                                break Status::CorrectorFailed { param: st.param }
-                            }
-                        }
+                        );
+                    if !switched {
+                        pending = Some(Some(Status::CorrectorFailed { param: st.param }));
                     }
                 }
             }

@@ -23,6 +23,16 @@ fn table(mu: f64) -> Obstacle<3> {
 /// A floating 4 × 4 × 2 cm block standing on four corner feet on the table, gravity tilted by
 /// θ in the x–z plane (as in the verification suite's incline test).
 fn block(theta: f64, mu: f64, settings: Settings) -> Engine<3> {
+    block_with(theta, mu, settings, |x| x[2] <= 0.001)
+}
+
+/// [`block`] with the candidate nodes chosen by `candidate`.
+fn block_with(
+    theta: f64,
+    mu: f64,
+    settings: Settings,
+    candidate: impl Fn(&[f64; 3]) -> bool,
+) -> Engine<3> {
     let xs: Vec<f64> = (0..=4).map(|i| 0.01 * i as f64).collect();
     let zs: Vec<f64> = (0..=2).map(|i| 0.01 * i as f64).collect();
     let mut mesh = box_tets(&xs, &xs, &zs);
@@ -34,7 +44,7 @@ fn block(theta: f64, mu: f64, settings: Settings) -> Engine<3> {
     }
     let mat = Material::new(1e6, 0.3, 1000.0).unwrap();
     let g = [9.8 * theta.sin(), 0.0, -9.8 * theta.cos()];
-    let body = body_from_mesh(&mesh, &mat, g, |_| [false; 3], |x| x[2] <= 0.001);
+    let body = body_from_mesh(&mesh, &mat, g, |_| [false; 3], candidate);
     Engine::new(body.condense().unwrap(), vec![table(mu)], settings).unwrap()
 }
 
@@ -216,30 +226,9 @@ fn football_squeeze_breakdown_now_completes() {
 #[test]
 fn far_away_candidates_do_not_change_the_settled_forces() {
     let forces = |with_top: bool| {
-        let xs: Vec<f64> = (0..=4).map(|i| 0.01 * i as f64).collect();
-        let zs: Vec<f64> = (0..=2).map(|i| 0.01 * i as f64).collect();
-        let mut mesh = box_tets(&xs, &xs, &zs);
-        for p in mesh.nodes.iter_mut() {
-            let corner = (p[0] == 0.0 || p[0] == 0.04) && (p[1] == 0.0 || p[1] == 0.04);
-            if p[2] == 0.0 && !corner {
-                p[2] = 0.001;
-            }
-        }
-        let mat = Material::new(1e6, 0.3, 1000.0).unwrap();
-        let g = [9.8 * 0.2f64.sin(), 0.0, -9.8 * 0.2f64.cos()];
-        let body = body_from_mesh(
-            &mesh,
-            &mat,
-            g,
-            |_| [false; 3],
-            |x| x[2] <= 0.001 || (with_top && x[2] >= 0.02),
-        );
-        let eng = Engine::new(
-            body.condense().unwrap(),
-            vec![table(0.5)],
-            Settings::default(),
-        )
-        .unwrap();
+        let eng = block_with(0.2, 0.5, Settings::default(), |x| {
+            x[2] <= 0.001 || (with_top && x[2] >= 0.02)
+        });
         let mut st = eng.initial_state();
         eng.reset_energy(&mut st);
         let r = eng.run_stage(&mut st, &Stage::load(1.0));
