@@ -524,7 +524,12 @@ fn write_picture(dir: &Path, setup: &PickupSetup, res: &PickupResult) -> anyhow:
         markers,
         marker_labels: vec!["stick".into(), "slip".into()],
         spheres: s.finger_centers.iter().map(|&c| (c, res.radius)).collect(),
-        view_dir: [-0.55, -1.0, 0.45],
+        // Across the grip axis a, from above and a little to one side, so that neither
+        // fingertip hides the contact (for a along +x: the former fixed view).
+        view_dir: {
+            let a = res.axis;
+            [a[1] - 0.55 * a[0], -a[0] - 0.55 * a[1], 0.45]
+        },
         size: (900, 700),
     };
     let mut files = 0;
