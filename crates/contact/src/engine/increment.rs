@@ -540,6 +540,7 @@ impl<const D: usize> Engine<D> {
     /// Central finite differences of the increment equations against the Jacobian `jac` at
     /// `z` with the branches held (each column's step is 1e-6 of its unknown's scale): the
     /// largest absolute difference and the largest Jacobian entry.
+    #[cfg(test)]
     #[allow(clippy::too_many_arguments)]
     fn fd_check(
         &self,
@@ -649,14 +650,6 @@ impl<const D: usize> Engine<D> {
             }
             jac
         };
-        if std::env::var_os("SOFTGRASP_CONTACT_FDCHECK").is_some() {
-            let ev = self.increment_eval(nodes, z, u_ext, f_ext, target, &mblk, false);
-            let jac = jacobian(&ev);
-            let (err, scale) = self.fd_check(nodes, z, u_ext, f_ext, target, &mblk, &jac);
-            eprintln!(
-                "   FD check of the increment Jacobian: max |J − J_fd| {err:e} (max |J| {scale:e})"
-            );
-        }
         let z0 = z.clone();
         let ev0 = self.increment_eval(nodes, z, u_ext, f_ext, target, &mblk, false);
         let mut ev = self.increment_eval(nodes, z, u_ext, f_ext, target, &mblk, false);
