@@ -2532,6 +2532,14 @@ impl<const D: usize> Engine<D> {
             self.homotopy_count.0.load(Ordering::Relaxed),
             self.homotopy_count.1.load(Ordering::Relaxed),
         );
+        // An accepted increment: its events join the stage's.
+        let accept = |inc: increment::Increment<D>, events: &mut Vec<Event>, t: f64, h: f64| {
+            if debug_on() {
+                eprintln!("increment t={t:.6e} h={h:.3e}: {} events", inc.events.len());
+            }
+            events.extend(inc.events);
+            IncrementOutcome::Accepted(Box::new(inc.state))
+        };
         // One finite increment from the last accepted state with every mode an unknown.
         let mut try_increment = |st: &mut State<D>,
                                  events: &mut Vec<Event>,
@@ -2550,16 +2558,8 @@ impl<const D: usize> Engine<D> {
             while h >= h_min.min(t_end - st.param) && h > 0.0 {
                 match self.increment(st, stage, h, solves) {
                     Ok(inc) => {
-                        if debug_on() {
-                            eprintln!(
-                                "increment t={:.6e} h={h:.3e}: {} events",
-                                st.param,
-                                inc.events.len()
-                            );
-                        }
-                        events.extend(inc.events);
                         inc_h = (2.0 * h).min(0.05 * stage.length);
-                        return IncrementOutcome::Accepted(Box::new(inc.state));
+                        return accept(inc, events, st.param, h);
                     }
                     Err(stall) => stalls.push((h, stall)),
                 }
@@ -2598,15 +2598,7 @@ impl<const D: usize> Engine<D> {
             let h_max = t_end - st.param;
             while h < 4.0 * h_max {
                 if let Ok(inc) = self.increment(st, stage, h.min(h_max), solves) {
-                    if debug_on() {
-                        eprintln!(
-                            "increment (jump) t={:.6e} h={h:.3e}: {} events",
-                            st.param,
-                            inc.events.len()
-                        );
-                    }
-                    events.extend(inc.events);
-                    return IncrementOutcome::Accepted(Box::new(inc.state));
+                    return accept(inc, events, st.param, h.min(h_max));
                 }
                 h *= 4.0;
             }

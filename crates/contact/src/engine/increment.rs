@@ -55,6 +55,7 @@ enum Branch {
 }
 
 /// Residual of the increment equations at one iterate, with what the Jacobian needs.
+#[derive(Clone)]
 struct Eval<const D: usize> {
     phi: Vec<f64>,
     /// Per node: (A, B) of `dΦ_a = A dr_a + B dx_a`, and the branch.
@@ -293,9 +294,6 @@ impl<const D: usize> Engine<D> {
                         c.mode = Mode::Stick { obstacle: nd.k };
                         c.force = r;
                         c.slip_dir = SVector::zeros();
-                        if old != c.mode {
-                            c.anchor = self.body.node_vec(&target.u, a) - target.offsets[nd.k];
-                        }
                     }
                     Branch::Slip => {
                         c.mode = Mode::Slip { obstacle: nd.k };
@@ -558,6 +556,7 @@ impl<const D: usize> Engine<D> {
         let amax = z[na..].iter().fold(1e-300f64, |m, v| m.max(v.abs()));
         let mut err: f64 = 0.0;
         let mut scale: f64 = 0.0;
+        let e0 = self.increment_eval(nodes, z, u_ext, f_ext, target, mblk, false);
         for j in 0..n {
             let eps = 1e-6 * if j < na { fmax } else { amax.max(1e-9) };
             let mut zp = z.to_vec();
@@ -566,14 +565,13 @@ impl<const D: usize> Engine<D> {
             zm[j] -= eps;
             let ep = self.increment_eval(nodes, &zp, u_ext, f_ext, target, mblk, false);
             let em = self.increment_eval(nodes, &zm, u_ext, f_ext, target, mblk, false);
-            let e0 = self.increment_eval(nodes, z, u_ext, f_ext, target, mblk, false);
             let same = |e: &Eval<D>| e.blocks.iter().zip(&e0.blocks).all(|(a, b)| a.2 == b.2);
             if !(same(&ep) && same(&em)) {
                 continue;
             }
             for i in 0..n {
                 let fd = (ep.phi[i] - em.phi[i]) / (2.0 * eps);
-                err = err.max(((fd - jac[(i, j)]) * eps).abs() / eps);
+                err = err.max((fd - jac[(i, j)]).abs());
                 scale = scale.max(jac[(i, j)].abs());
             }
         }
@@ -652,7 +650,7 @@ impl<const D: usize> Engine<D> {
         };
         let z0 = z.clone();
         let ev0 = self.increment_eval(nodes, z, u_ext, f_ext, target, &mblk, false);
-        let mut ev = self.increment_eval(nodes, z, u_ext, f_ext, target, &mblk, false);
+        let mut ev = ev0.clone();
         let mut predicted = false;
         // Predictor: Newton on the fixed-mode equations of the guessed branches (the start
         // state's modes), kept when it lowers the true residual.
