@@ -34,6 +34,9 @@ enum Command {
     Static(cmd::static_solve::Args),
     /// Recover the gravity-free shape of an object from its sagged (observed) shape.
     RestShape(cmd::rest_shape::Args),
+    /// Squeeze a planar soft object between two rigid fingers: given, pure or stable squeeze,
+    /// contact events and segments (SPEC §8).
+    Squeeze2d(cmd::squeeze2d::Args),
     /// Rigid grasp analysis: optimal contact forces and force closure (2D).
     Grasp2d(cmd::rigid::Args2d),
     /// Rigid grasp analysis: optimal contact forces and force closure (3D).
@@ -53,6 +56,7 @@ fn main() -> ExitCode {
         Command::Mesh(a) => cmd::mesh::run(a, &ctx),
         Command::Static(a) => cmd::static_solve::run(a, &ctx),
         Command::RestShape(a) => cmd::rest_shape::run(a, &ctx),
+        Command::Squeeze2d(a) => cmd::squeeze2d::run(a, &ctx),
         Command::Grasp2d(a) => cmd::rigid::run_2d(a, &ctx),
         Command::Grasp3d(a) => cmd::rigid::run_3d(a, &ctx),
         Command::Homotopy(a) => cmd::homotopy::run(a, &ctx),

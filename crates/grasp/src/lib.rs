@@ -16,6 +16,7 @@ pub mod drivers;
 pub mod objects;
 pub mod pickup;
 pub mod rest;
+pub mod squeeze2d;
 pub mod study;
 pub mod support;
 
@@ -44,6 +45,12 @@ pub enum GraspError {
     /// The rigid-grasp layer refused the input.
     #[error(transparent)]
     Rigid(#[from] softgrasp_rigid::RigidError),
+    /// A numerical search or solve that stopped without an answer (never a physical result).
+    #[error("numerical breakdown: {reason}")]
+    Breakdown {
+        /// What failed, with the figures.
+        reason: String,
+    },
     /// An unknown preset.
     #[error(transparent)]
     Object(#[from] objects::UnknownObject),

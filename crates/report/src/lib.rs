@@ -9,6 +9,7 @@ mod atomic;
 pub mod diagram;
 mod finite;
 mod json;
+pub mod planar;
 pub mod plot;
 pub mod render;
 

@@ -5,5 +5,6 @@ pub mod mesh;
 pub mod pickup;
 pub mod rest_shape;
 pub mod rigid;
+pub mod squeeze2d;
 pub mod static_solve;
 pub mod study;
