@@ -87,6 +87,19 @@ fn pure_and_stable_modes_from_a_scenario_file() {
     let r = &json(&j2)["results"];
     assert_eq!(r["mode"], "stable");
     assert!(r["stable"]["sweep"].as_array().unwrap().len() >= 10);
+    // Comma-separated flags with negative leading values.
+    let o = bin()
+        .args([
+            "squeeze2d",
+            "-q",
+            "--contacts",
+            "-0.05,0,0.05,0",
+            "--direction",
+            "1,0,-1,0",
+        ])
+        .output()
+        .unwrap();
+    assert_ok(&o);
     // The example scenario parses.
     let o = bin()
         .args(["squeeze2d", "--print-example"])
@@ -141,6 +154,7 @@ fn bad_input_exits_2_naming_the_key() {
         (vec!["--object", "cube"], "cube"),
         (vec!["--mesh", "/nonexistent/m.msh"], "nonexistent"),
         (vec!["--thickness", "nan"], "thickness"),
+        (vec!["--contacts", "-0.05,0"], "--contacts"),
     ] {
         let o = bin().arg("squeeze2d").args(&flags).output().unwrap();
         let err = String::from_utf8_lossy(&o.stderr);

@@ -680,6 +680,9 @@ pub struct SqueezeRun {
     pub dissipation: f64,
     /// Number of contact candidates (boundary nodes within reach).
     pub candidates: usize,
+    /// Whether both fingers still press on the object at the end (a squeeze can complete
+    /// with the object turned out of the grip).
+    pub held: bool,
 }
 
 impl SqueezeRun {
@@ -890,6 +893,18 @@ impl Squeeze2dSetup {
             let cands = self.candidates(travel, all);
             let eng = self.engine(&cands)?;
             let run = self.run_with(&eng, dir, s)?;
+            // A state that breaks the invariants is a numerical failure, never a result (seen:
+            // an ellipse turning out of round fingers, every contact broken, reported as
+            // completed with an equilibrium residual of 1e286).
+            if let Err(e) = run.invariants.within_spec() {
+                return Err(GraspError::Breakdown {
+                    reason: format!(
+                        "squeeze along {:?} to s = {s:e} m: the contact engine's state breaks \
+                         the invariants ({e}; status {:?})",
+                        run.direction, run.status
+                    ),
+                });
+            }
             // A boundary node outside the candidate set that ends inside a finger means the
             // set was too small: widen it to the whole boundary.
             if !all && self.penetrating_outsider(&eng, &run) {
@@ -1002,6 +1017,7 @@ impl Squeeze2dSetup {
             invariants: worst_of(res.worst, eng.invariants(&st)),
             dissipation: st.energy.dissipation,
             candidates: eng.body.nodes.len(),
+            held: (0..2).all(|k| eng.obstacle_force(&st, k).norm() > 0.0),
         })
     }
 }
@@ -1048,22 +1064,30 @@ pub fn pure_squeeze(
     let mut v = Vector4::new(d[0][0], d[0][1], d[1][0], d[1][1]);
     let to_dir = |v: &Vector4<f64>| [[v[0], v[1]], [v[2], v[3]]];
     let mut evals = 0usize;
-    let mut eval = |v: &Vector4<f64>| -> Result<(SqueezeRun, Vector4<f64>), GraspError> {
+    // A squeeze that does not complete (the contacts stop holding, or the engine breaks down
+    // on a direction far from the answer) is `None`: the line search backs off from it.
+    let mut eval = |v: &Vector4<f64>| -> Result<Option<(SqueezeRun, Vector4<f64>)>, GraspError> {
         evals += 1;
-        let run = setup.run(to_dir(v), s)?;
-        if !run.status.completed() {
-            return Err(GraspError::Breakdown {
-                reason: format!(
-                    "pure-squeeze search: the squeeze along {:?} did not complete ({:?})",
-                    run.direction, run.status
-                ),
-            });
+        let run = match setup.run(to_dir(v), s) {
+            Ok(r) => r,
+            Err(GraspError::Breakdown { .. }) => return Ok(None),
+            Err(e) => return Err(e),
+        };
+        if !run.status.completed() || !run.held {
+            return Ok(None);
         }
         let r = rigid_vec(&run.rigid_motion_component, l, s);
         let f = Vector4::new(r[0], r[1], r[2], 0.5 * (v.norm_squared() - 1.0));
-        Ok((run, f))
+        Ok(Some((run, f)))
     };
-    let (mut run, mut f) = eval(&v)?;
+    let Some((mut run, mut f)) = eval(&v)? else {
+        return Err(GraspError::Breakdown {
+            reason: format!(
+                "pure-squeeze search: the symmetric squeeze {d:?} does not complete, so there \
+                 is no start for the search"
+            ),
+        });
+    };
     let mut it = 0usize;
     while run.rigid_motion_component.relative > PURE_TOL {
         if it >= 30 {
@@ -1081,34 +1105,43 @@ pub fn pure_squeeze(
         for c in 0..4 {
             let mut vp = v;
             vp[c] += h;
-            let (_, fp) = eval(&vp)?;
+            let Some((_, fp)) = eval(&vp)? else {
+                return Err(GraspError::Breakdown {
+                    reason: format!(
+                        "pure-squeeze search: a finite-difference squeeze next to {:?} does not \
+                         complete (the direction is at the edge of those that hold)",
+                        to_dir(&v)
+                    ),
+                });
+            };
             for r in 0..4 {
                 j[(r, c)] = (fp[r] - f[r]) / h;
             }
         }
         let svd = j.svd(true, true);
-        let step = svd
+        let mut step = svd
             .solve(&(-f), 1e-12 * svd.singular_values.amax())
             .map_err(|e| GraspError::Breakdown {
                 reason: format!("pure-squeeze search: singular Jacobian ({e})"),
             })?;
+        // Trust region: the direction turns by at most ~0.25 rad per iteration.
+        let sn = step.norm();
+        if sn > 0.25 {
+            step *= 0.25 / sn;
+        }
         // Backtracking on ‖F‖.
         let mut t = 1.0;
         let mut accepted = false;
-        for _ in 0..8 {
-            let vn = v + t * step;
-            let (rn, fnew) = eval(&vn)?;
-            if fnew.norm() < f.norm() {
-                v = vn / vn.norm();
-                let (r2, f2) = if (vn.norm() - 1.0).abs() > 1e-15 {
-                    eval(&v)?
-                } else {
-                    (rn, fnew)
-                };
-                run = r2;
-                f = f2;
-                accepted = true;
-                break;
+        for _ in 0..12 {
+            let vn = (v + t * step).normalize();
+            if let Some((rn, fnew)) = eval(&vn)? {
+                if fnew.norm() < f.norm() {
+                    v = vn;
+                    run = rn;
+                    f = fnew;
+                    accepted = true;
+                    break;
+                }
             }
             t *= 0.5;
         }
@@ -1150,8 +1183,12 @@ pub fn stable_squeeze(
     let mut evals = 0usize;
     let mut energy = |phi: f64| -> Result<Option<(f64, SqueezeRun)>, GraspError> {
         evals += 1;
-        let run = setup.run(relative_direction(setup, phi), s)?;
-        Ok(if run.status.completed() {
+        let run = match setup.run(relative_direction(setup, phi), s) {
+            Ok(r) => r,
+            Err(GraspError::Breakdown { .. }) => return Ok(None),
+            Err(e) => return Err(e),
+        };
+        Ok(if run.status.completed() && run.held {
             Some((run.last().strain_energy, run))
         } else {
             None

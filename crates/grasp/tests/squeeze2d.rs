@@ -245,12 +245,26 @@ fn the_stable_squeeze_stores_the_most_energy_among_squeezes_of_its_magnitude() {
     assert_invariants(&r.run, "stable");
     let u_star = r.run.last().strain_energy;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
-    let mut compared = 0;
-    for _ in 0..40 {
+    let (mut compared, mut broke) = (0, 0);
+    for _ in 0..160 {
         let d: [[f64; 2]; 2] =
             std::array::from_fn(|_| std::array::from_fn(|_| rng.gen_range(-1.0..1.0)));
-        let run = su.run(d, su.squeeze).unwrap();
-        if !run.status.completed() {
+        // Squeezes only: each finger advances into the object.
+        let n = su.finger_normal;
+        if (0..2).any(|k| d[k][0] * n[k][0] + d[k][1] * n[k][1] <= 0.0) {
+            continue;
+        }
+        // A direction that turns the ellipse out of the grip can end in an engine breakdown
+        // (reported as such, docs/commands/squeeze2d.md); it is no squeeze to compare with.
+        let run = match su.run(d, su.squeeze) {
+            Ok(r) => r,
+            Err(e) => {
+                eprintln!("direction {d:?}: {e}");
+                broke += 1;
+                continue;
+            }
+        };
+        if !run.status.completed() || !run.held {
             continue;
         }
         compared += 1;
@@ -270,6 +284,8 @@ fn the_stable_squeeze_stores_the_most_energy_among_squeezes_of_its_magnitude() {
         assert!(run.last().strain_energy <= u_star * (1.0 + 1e-12));
     }
     assert!(compared >= 10, "only {compared} random squeezes completed");
+    assert!(broke <= 2, "{broke} random squeezes broke down");
+    eprintln!("compared {compared}, breakdowns {broke}");
     // Stable and pure squeezes differ on this object.
     let pure = squeeze2d::pure_squeeze(&su, su.squeeze).unwrap().0;
     let diff: f64 = (0..2)

@@ -78,12 +78,7 @@ pub struct Args {
     #[arg(long)]
     pub rest_facet: Option<usize>,
     /// Rest on the stable facet whose outward normal is nearest to this direction "x,y,z".
-    #[arg(
-        long,
-        value_delimiter = ',',
-        num_args = 3,
-        allow_negative_numbers = true
-    )]
+    #[arg(long, value_delimiter = ',', num_args = 1, allow_hyphen_values = true)]
     pub orientation: Option<Vec<f64>>,
     /// Treat the mesh as a sagged scan on its resting facet: recover the gravity-free shape
     /// first (SPEC §4), then pick it up [off].
@@ -188,6 +183,12 @@ fn settings_from(a: &Args) -> anyhow::Result<PickupSettings> {
         s.orientation = None;
     }
     if let Some(o) = &a.orientation {
+        if o.len() != 3 {
+            anyhow::bail!(
+                "--orientation: expected 3 comma-separated numbers, got {}",
+                o.len()
+            );
+        }
         s.orientation = Some([o[0], o[1], o[2]]);
         s.rest_facet = None;
     }

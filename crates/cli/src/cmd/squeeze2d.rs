@@ -55,12 +55,7 @@ pub struct Args {
     pub axis: Option<f64>,
     /// Contact points "x0,y0,x1,y1" (m) instead of the grip line: each finger touches the
     /// nearest boundary node, its face along the boundary there.
-    #[arg(
-        long,
-        value_delimiter = ',',
-        num_args = 4,
-        allow_negative_numbers = true
-    )]
+    #[arg(long, value_delimiter = ',', num_args = 1, allow_hyphen_values = true)]
     pub contacts: Option<Vec<f64>>,
     /// Squeeze magnitude s, m: the norm of the stacked finger translations [an approach of
     /// 5 % of the width along the grip line].
@@ -71,12 +66,7 @@ pub struct Args {
     pub mode: Option<String>,
     /// Finger translation directions "dx0,dy0,dx1,dy1" for --mode given, scaled to unit norm
     /// [toward each other along the grip line].
-    #[arg(
-        long,
-        value_delimiter = ',',
-        num_args = 4,
-        allow_negative_numbers = true
-    )]
+    #[arg(long, value_delimiter = ',', num_args = 1, allow_hyphen_values = true)]
     pub direction: Option<Vec<f64>>,
     /// Write the JSON result here.
     #[arg(long)]
@@ -108,8 +98,14 @@ mode = "pure"              # given | pure | stable                          [giv
 max_slip_turn = 0.05       # rad                                            [0.05]
 "#;
 
-fn pair(v: &[f64]) -> [[f64; 2]; 2] {
-    [[v[0], v[1]], [v[2], v[3]]]
+fn pair(flag: &str, v: &[f64]) -> anyhow::Result<[[f64; 2]; 2]> {
+    if v.len() != 4 {
+        anyhow::bail!(
+            "{flag}: expected 4 comma-separated numbers, got {}",
+            v.len()
+        );
+    }
+    Ok([[v[0], v[1]], [v[2], v[3]]])
 }
 
 fn settings_from(a: &Args) -> anyhow::Result<Squeeze2dSettings> {
@@ -162,10 +158,10 @@ fn settings_from(a: &Args) -> anyhow::Result<Squeeze2dSettings> {
         };
     }
     if let Some(c) = &a.contacts {
-        s.contacts = Some(pair(c));
+        s.contacts = Some(pair("--contacts", c)?);
     }
     if let Some(d) = &a.direction {
-        s.direction = Some(pair(d));
+        s.direction = Some(pair("--direction", d)?);
     }
     s.validate()?;
     Ok(s)
@@ -216,7 +212,10 @@ pub fn run(a: Args, ctx: &Ctx) -> anyhow::Result<ExitCode> {
     let env =
         softgrasp::report::Envelope::new("squeeze2d", &settings, &res).with_timing("time_s", secs);
     write_json(a.json.as_deref(), env)?;
-    Ok(if res.run.status.completed() {
+    if res.run.status.completed() && !res.run.held {
+        ctx.say("FAIL: the squeeze completed but a finger no longer presses on the object (it turned out of the grip)");
+    }
+    Ok(if res.run.status.completed() && res.run.held {
         ExitCode::SUCCESS
     } else {
         ExitCode::from(1)
