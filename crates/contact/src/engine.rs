@@ -786,7 +786,18 @@ impl<const D: usize> Engine<D> {
         for c in &st.contacts {
             s = s.max(c.force.amax());
         }
-        s.max(1e-300)
+        // Floor: 1e-5 of the force the displacement would produce through the stiffest dof.
+        // It matters only where the forces are that small against the stiffness times the
+        // displacement: a floating body turning through a mechanism (an ellipse rotating
+        // between round fingers) carries a rigid part many orders above its deformation, and
+        // the round-off of `S u` (measured: 4e-15 of `max S_ii · max |u|`) divided by forces
+        // near zero read as an equilibrium error of up to 1e286.
+        let mut smax: f64 = 0.0;
+        for i in 0..self.body.m {
+            smax = smax.max(self.body.s[(i, i)].abs());
+        }
+        let umax = st.u.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        s.max(1e-5 * smax * umax).max(1e-300)
     }
 
     fn rows_for(
@@ -2692,11 +2703,38 @@ impl<const D: usize> Engine<D> {
                         None
                     };
                     self.accumulate(st, sm.as_ref(), &mut s1);
+                    // A step whose end breaks equilibrium is no state (seen: a floating ellipse
+                    // turning out of round fingers, its rigid amplitude blown up by a nearly
+                    // singular saddle system to 1e290 while every contact broke). A runaway
+                    // rigid motion means the contacts cannot hold the body; anything else is a
+                    // numerical failure, handed to the finite increments; the stage ends at
+                    // the last good state when they fail too.
+                    let inv = self.invariants(&s1);
+                    if !(inv.equilibrium <= 1e-6 && inv.resultant <= 1e-6) {
+                        let ls = self.length_scale;
+                        let runaway = s1.u.iter().any(|x| !(x.abs() <= 10.0 * ls));
+                        if debug_on() {
+                            eprintln!(
+                                "step rejected: equilibrium {:.2e}, resultant {:.2e}, runaway {runaway}",
+                                inv.equilibrium, inv.resultant
+                            );
+                        }
+                        if runaway {
+                            let any_active = st.contacts.iter().any(|c| c.mode != Mode::Free);
+                            break Status::Unsupported {
+                                would: if any_active { Would::Slide } else { Would::Fall },
+                                param: st.param,
+                            };
+                        }
+                        // Not a runaway: an increment with every mode unknown tries instead;
+                        // if it fails too, the stage ends with the breakdown.
+                        pending = Some(Some(Status::CorrectorFailed { param: st.param }));
+                        continue;
+                    }
                     let dt = s1.param - st.param;
                     *st = s1;
                     segments += 1;
                     stuck = 0;
-                    let inv = self.invariants(st);
                     worst = worst_of(worst, inv);
                     accepted_contacts = st.contacts.clone();
                     accepted_events = events.len();
