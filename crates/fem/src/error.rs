@@ -28,4 +28,21 @@ pub enum FemError {
         /// What is wrong.
         reason: String,
     },
+    /// An iterative solve did not reach its tolerance (maximum iterations, stagnation) or
+    /// broke down; the residual it reached is given, the iterate is not returned.
+    #[error(
+        "iterative solve did not converge ({reason}) after {iterations} iterations: relative \
+         residual {relative_residual:.3e}, tolerance {tolerance:.1e}; raise the iteration limit \
+         or use the direct solver"
+    )]
+    NotConverged {
+        /// Why it stopped.
+        reason: String,
+        /// Iterations done.
+        iterations: usize,
+        /// True relative residual `‖b − A x‖ / ‖b‖` reached.
+        relative_residual: f64,
+        /// The tolerance asked for.
+        tolerance: f64,
+    },
 }

@@ -9,6 +9,9 @@
 //! - [`gravity`]: lumped gravity loads.
 //! - [`solve`]: Dirichlet constraints ([`solve::FixedDofs`]) and the reduced, Cholesky-factorized
 //!   system ([`solve::ReducedSystem`]).
+//! - [`iterative`]: the same reduced system solved by conjugate gradients with a
+//!   smoothed-aggregation multigrid preconditioner, and the solver choice
+//!   ([`iterative::LinearSolver`]).
 //! - [`post`]: strain, stress, von Mises, strain energy; reactions are
 //!   [`solve::ReducedSystem::reactions`].
 //! - [`problem`]: one-call static analysis ([`problem::static_solve`]).
@@ -19,6 +22,7 @@
 pub mod assembly;
 mod error;
 pub mod gravity;
+pub mod iterative;
 mod material;
 mod ordering;
 pub mod post;

@@ -1,13 +1,16 @@
-//! One-call linear static analysis: assemble, constrain, factorize, solve, post-process.
+//! One-call linear static analysis: assemble, constrain, solve (sparse Cholesky or
+//! multigrid-preconditioned CG, [`crate::iterative::LinearSolver`]), post-process.
 
 use crate::assembly::{assemble_stiffness, assemble_stiffness_2d};
 use crate::gravity::{lumped_gravity, lumped_gravity_2d};
+use crate::iterative::{IterativeSystem, LinearSolveInfo, LinearSolverSettings, SolveMethod};
 use crate::post::{
     element_strains, element_strains_2d, strain_energy, stresses_from_strains,
     stresses_from_strains_2d, von_mises, von_mises_plane_stress,
 };
 use crate::solve::{FixedDofs, ReducedSystem};
 use crate::{FemError, Material};
+use faer::sparse::SparseColMat;
 use softgrasp_mesh::{TetMesh, TriMesh};
 
 /// A 3D linear static problem `K u = G + F` with prescribed dofs.
@@ -40,8 +43,11 @@ pub struct StaticSolution {
     pub stress: Vec<[f64; 6]>,
     /// Von Mises stress per element (Pa).
     pub von_mises: Vec<f64>,
-    /// Smallest pivot of the scaled reduced matrix (conditioning indicator, in (0, 1]).
-    pub min_pivot_ratio: f64,
+    /// Smallest pivot of the scaled reduced matrix (conditioning indicator, in (0, 1]);
+    /// `None` when conjugate gradients solved the system (no factorization).
+    pub min_pivot_ratio: Option<f64>,
+    /// Which linear solver ran, with its iteration count and residual.
+    pub linear_solver: LinearSolveInfo,
 }
 
 /// The solution of a [`StaticProblem2d`].
@@ -59,8 +65,11 @@ pub struct StaticSolution2d {
     pub stress: Vec<[f64; 3]>,
     /// Von Mises stress per element (Pa).
     pub von_mises: Vec<f64>,
-    /// Smallest pivot of the scaled reduced matrix.
-    pub min_pivot_ratio: f64,
+    /// Smallest pivot of the scaled reduced matrix; `None` when conjugate gradients solved
+    /// the system.
+    pub min_pivot_ratio: Option<f64>,
+    /// Which linear solver ran, with its iteration count and residual.
+    pub linear_solver: LinearSolveInfo,
 }
 
 /// A plane-stress linear static problem.
@@ -104,7 +113,48 @@ fn check_g<const D: usize>(g: &Option<[f64; D]>) -> Result<(), FemError> {
     Ok(())
 }
 
-/// Solves a 3D [`StaticProblem`].
+/// Displacement, reactions, smallest pivot (direct only) and what the solver did.
+type Solved = (Vec<f64>, Vec<f64>, Option<f64>, LinearSolveInfo);
+
+/// Solves `K u = f` under `fixed` with the solver `solver` picks for the free-dof count.
+fn solve_linear(
+    k: &SparseColMat<usize, f64>,
+    fixed: &FixedDofs,
+    f: &[f64],
+    solver: &LinearSolverSettings,
+) -> Result<Solved, FemError> {
+    solver.validate()?;
+    let free = fixed.num_dofs() - fixed.num_fixed();
+    match solver.resolve(free) {
+        SolveMethod::Direct => {
+            let sys = ReducedSystem::new(k, fixed)?;
+            let u = sys.solve(f)?;
+            let r = sys.reactions(&u, f)?;
+            let info = LinearSolveInfo {
+                method: SolveMethod::Direct,
+                iterations: None,
+                relative_residual: None,
+            };
+            Ok((u, r, Some(sys.min_pivot_ratio()), info))
+        }
+        SolveMethod::Cg => {
+            let sys = IterativeSystem::new(k, fixed, &solver.cg)?;
+            let (u, cg) = sys.solve(f)?;
+            let r = sys.reactions(&u, f)?;
+            let info = LinearSolveInfo {
+                method: SolveMethod::Cg,
+                iterations: Some(cg.iterations),
+                relative_residual: Some(cg.relative_residual),
+            };
+            Ok((u, r, None, info))
+        }
+    }
+}
+
+/// Solves a 3D [`StaticProblem`] with the default linear solver
+/// ([`crate::iterative::LinearSolver::Auto`]: sparse Cholesky below
+/// [`crate::iterative::AUTO_CG_MIN_FREE_DOFS`] free dofs, multigrid-preconditioned CG above);
+/// see [`static_solve_with`].
 ///
 /// ```
 /// use softgrasp_mesh::TetMesh;
@@ -122,6 +172,18 @@ fn check_g<const D: usize>(g: &Option<[f64; D]>) -> Result<(), FemError> {
 /// assert!((rz - 1000.0 * 9.8 / 6.0).abs() < 1e-9); // the supports carry the weight
 /// ```
 pub fn static_solve(p: &StaticProblem) -> Result<StaticSolution, FemError> {
+    static_solve_with(p, &LinearSolverSettings::default())
+}
+
+/// Solves a 3D [`StaticProblem`] with the linear solver `solver`.
+///
+/// Errors: as [`crate::solve::ReducedSystem::new`] or
+/// [`crate::iterative::IterativeSystem::new`], and [`FemError::NotConverged`] when CG does
+/// not reach its tolerance.
+pub fn static_solve_with(
+    p: &StaticProblem,
+    solver: &LinearSolverSettings,
+) -> Result<StaticSolution, FemError> {
     check_g(&p.gravity)?;
     let n = p.mesh.nodes.len();
     let k = assemble_stiffness(p.mesh, &p.material)?;
@@ -131,9 +193,7 @@ pub fn static_solve(p: &StaticProblem) -> Result<StaticSolution, FemError> {
         p.gravity
             .map(|g| lumped_gravity(p.mesh, p.material.density, g)),
     )?;
-    let sys = ReducedSystem::new(&k, &p.fixed)?;
-    let u = sys.solve(&f)?;
-    let r = sys.reactions(&u, &f)?;
+    let (u, r, min_pivot_ratio, linear_solver) = solve_linear(&k, &p.fixed, &f, solver)?;
     let strains = element_strains(p.mesh, &u)?;
     let stress = stresses_from_strains(&p.material, &strains);
     let v3 =
@@ -145,12 +205,22 @@ pub fn static_solve(p: &StaticProblem) -> Result<StaticSolution, FemError> {
         strain_energy: strain_energy(&k, &u)?,
         von_mises: stress.iter().map(von_mises).collect(),
         stress,
-        min_pivot_ratio: sys.min_pivot_ratio(),
+        min_pivot_ratio,
+        linear_solver,
     })
 }
 
-/// Solves a plane-stress [`StaticProblem2d`].
+/// Solves a plane-stress [`StaticProblem2d`] with the default linear solver (see
+/// [`static_solve`]).
 pub fn static_solve_2d(p: &StaticProblem2d) -> Result<StaticSolution2d, FemError> {
+    static_solve_2d_with(p, &LinearSolverSettings::default())
+}
+
+/// Solves a plane-stress [`StaticProblem2d`] with the linear solver `solver`.
+pub fn static_solve_2d_with(
+    p: &StaticProblem2d,
+    solver: &LinearSolverSettings,
+) -> Result<StaticSolution2d, FemError> {
     check_g(&p.gravity)?;
     let n = p.mesh.nodes.len();
     let k = assemble_stiffness_2d(p.mesh, &p.material, p.thickness)?;
@@ -160,9 +230,7 @@ pub fn static_solve_2d(p: &StaticProblem2d) -> Result<StaticSolution2d, FemError
         p.gravity
             .map(|g| lumped_gravity_2d(p.mesh, p.material.density, p.thickness, g)),
     )?;
-    let sys = ReducedSystem::new(&k, &p.fixed)?;
-    let u = sys.solve(&f)?;
-    let r = sys.reactions(&u, &f)?;
+    let (u, r, min_pivot_ratio, linear_solver) = solve_linear(&k, &p.fixed, &f, solver)?;
     let strains = element_strains_2d(p.mesh, &u)?;
     let stress = stresses_from_strains_2d(&p.material, &strains);
     let v2 = |x: &[f64]| -> Vec<[f64; 2]> { x.chunks_exact(2).map(|c| [c[0], c[1]]).collect() };
@@ -173,6 +241,7 @@ pub fn static_solve_2d(p: &StaticProblem2d) -> Result<StaticSolution2d, FemError
         strain_energy: strain_energy(&k, &u)?,
         von_mises: stress.iter().map(von_mises_plane_stress).collect(),
         stress,
-        min_pivot_ratio: sys.min_pivot_ratio(),
+        min_pivot_ratio,
+        linear_solver,
     })
 }

@@ -82,6 +82,11 @@ impl FixedDofs {
         }
     }
 
+    /// Node positions (2D padded with z = 0), when known.
+    pub(crate) fn positions(&self) -> Option<&[[f64; 3]]> {
+        self.positions.as_deref()
+    }
+
     /// Dofs per node (2 or 3).
     pub fn dim(&self) -> usize {
         self.dim
@@ -765,7 +770,7 @@ fn analyse(
     })
 }
 
-fn zero_stiffness(dim: usize, dof: usize) -> FemError {
+pub(crate) fn zero_stiffness(dim: usize, dof: usize) -> FemError {
     FemError::Singular {
         reason: format!(
             "node {} axis {} has no stiffness: the node belongs to no element (remove unused \
