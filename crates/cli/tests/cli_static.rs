@@ -437,3 +437,55 @@ fn default_support_is_a_base_patch_shared_by_static_and_rest_shape() {
     assert_eq!(rs2["results"]["num_fixed_nodes"], expected);
     assert_eq!(rs2["results"]["max_delta"], rs["results"]["max_delta"]);
 }
+
+/// `--solver cg` and `--solver direct` agree (the CG path's residual 1e-10), the JSON says
+/// which ran with its iterations and residual (null for direct), and a bad name exits 2.
+#[test]
+fn solver_flag_cg_agrees_with_direct_and_is_reported() {
+    let dir = tempfile::tempdir().unwrap();
+    let (mesh_path, _) = write_box(dir.path(), [0.1, 0.1, 0.2], [6, 6, 12]);
+    let mut res = Vec::new();
+    for solver in ["direct", "cg", "auto"] {
+        let out = dir.path().join(format!("{solver}.json"));
+        let o = run(&[
+            "static",
+            "--mesh",
+            mesh_path.to_str().unwrap(),
+            "--solver",
+            solver,
+            "--json",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let stdout = String::from_utf8_lossy(&o.stdout);
+        assert!(stdout.contains("linear solver"), "{stdout}");
+        let j = json(&out);
+        assert_eq!(j["inputs"]["solver"], solver);
+        res.push(j["results"].clone());
+    }
+    let (d, c, a) = (&res[0], &res[1], &res[2]);
+    assert_eq!(d["linear_solver"]["method"], "direct");
+    assert!(d["linear_solver"]["iterations"].is_null());
+    assert!(d["linear_solver"]["relative_residual"].is_null());
+    assert!(f(&d["min_pivot_ratio"]) > 0.0);
+    assert_eq!(c["linear_solver"]["method"], "cg");
+    assert!(c["linear_solver"]["iterations"].as_u64().unwrap() > 0);
+    assert!(f(&c["linear_solver"]["relative_residual"]) <= 1e-10);
+    assert!(c["min_pivot_ratio"].is_null());
+    // A small mesh: auto is the direct solver.
+    assert_eq!(a["linear_solver"]["method"], "direct");
+    let (ud, uc) = (f(&d["max_displacement"]), f(&c["max_displacement"]));
+    assert!((ud - uc).abs() < 1e-8 * ud, "{ud} vs {uc}");
+    let (ed, ec) = (f(&d["strain_energy"]), f(&c["strain_energy"]));
+    assert!((ed - ec).abs() < 1e-9 * ed, "{ed} vs {ec}");
+    let o = run(&[
+        "static",
+        "--mesh",
+        mesh_path.to_str().unwrap(),
+        "--solver",
+        "lu",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("auto, direct or cg"), "{err}");
+}

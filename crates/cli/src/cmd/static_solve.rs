@@ -5,7 +5,8 @@ use crate::body::{load_body, BodyArgs};
 use crate::common::{ensure_finite, write_json, Ctx};
 use anyhow::{bail, Context};
 use serde::Serialize;
-use softgrasp::fem::problem::{static_solve, StaticProblem};
+use softgrasp::fem::iterative::{LinearSolveInfo, LinearSolver, LinearSolverSettings, SolveMethod};
+use softgrasp::fem::problem::{static_solve_with, StaticProblem};
 use softgrasp::fem::solve::FixedDofs;
 use softgrasp::grasp::support::{base_patch, linearity, max_norm, BaseSupport, Linearity};
 use softgrasp::mesh::io::vtu::{write_vtu, Field, FieldData};
@@ -52,6 +53,11 @@ pub struct Args {
     /// Write the JSON result envelope (inputs echoed, results) to this file.
     #[arg(long, value_name = "FILE")]
     pub json: Option<PathBuf>,
+    /// Linear solver: `direct` (sparse Cholesky), `cg` (conjugate gradients with a
+    /// smoothed-aggregation multigrid, relative residual 1e-10) or `auto` (direct below
+    /// 150 000 free dofs, cg from there) (default: auto).
+    #[arg(long, value_name = "auto|direct|cg", default_value = "auto")]
+    pub solver: LinearSolver,
 }
 
 /// Comparison in a [`Clause`].
@@ -216,6 +222,8 @@ struct Inputs<'a> {
     fix_nodes: Option<&'a [usize]>,
     loads: Vec<LoadEcho>,
     output: Option<&'a PathBuf>,
+    /// The `--solver` flag as given (`results.linear_solver.method` says what ran).
+    solver: LinearSolver,
 }
 
 #[derive(Serialize)]
@@ -247,8 +255,11 @@ struct Results {
     reaction_total: [f64; 3],
     /// |reaction_total + total_load| / |total_load| (0 when nothing is applied).
     equilibrium_residual: f64,
-    /// Smallest pivot of the scaled reduced stiffness (conditioning indicator, 1 = best).
-    min_pivot_ratio: f64,
+    /// Smallest pivot of the scaled reduced stiffness (conditioning indicator, 1 = best);
+    /// null when CG solved the system.
+    min_pivot_ratio: Option<f64>,
+    /// Which linear solver ran: method, CG iterations and relative residual (null for direct).
+    linear_solver: LinearSolveInfo,
     /// The default support (absent when --fix or --fix-nodes chose the nodes).
     support: Option<SupportEcho>,
     /// The answer is beyond linear elasticity (see `linearity`): a warning is printed.
@@ -386,7 +397,8 @@ pub fn run(args: Args, ctx: &Ctx) -> anyhow::Result<ExitCode> {
         loads: f,
         gravity: gravity.then_some([0.0, 0.0, -args.g]),
     };
-    let sol = static_solve(&problem).with_context(|| format!("static solve of {}", body.name))?;
+    let sol = static_solve_with(&problem, &LinearSolverSettings::with_method(args.solver))
+        .with_context(|| format!("static solve of {}", body.name))?;
     let solve_s = t_solve.elapsed().as_secs_f64();
     spinner.finish_and_clear();
 
@@ -438,6 +450,7 @@ pub fn run(args: Args, ctx: &Ctx) -> anyhow::Result<ExitCode> {
         reaction_total,
         equilibrium_residual: if total > 0.0 { resid / total } else { resid },
         min_pivot_ratio: sol.min_pivot_ratio,
+        linear_solver: sol.linear_solver,
         support: default_support.as_ref().map(|p| SupportEcho {
             height: p.height,
             band: p.band,
@@ -491,6 +504,7 @@ pub fn run(args: Args, ctx: &Ctx) -> anyhow::Result<ExitCode> {
         fix_nodes: args.fix_nodes.as_deref(),
         loads,
         output: args.output.as_ref(),
+        solver: args.solver,
     };
     write_json(
         args.json.as_deref(),
@@ -539,6 +553,16 @@ pub fn run(args: Args, ctx: &Ctx) -> anyhow::Result<ExitCode> {
         reaction_total[0], reaction_total[1], reaction_total[2],
         total_load[0], total_load[1], total_load[2], results.equilibrium_residual
     ));
+    let ls = &results.linear_solver;
+    ctx.say(match (ls.method, ls.iterations, ls.relative_residual) {
+        (SolveMethod::Cg, Some(it), Some(res)) => format!(
+            "  linear solver: cg (multigrid-preconditioned), {it} iterations, relative residual {res:.1e}"
+        ),
+        _ => format!(
+            "  linear solver: direct (sparse Cholesky), smallest scaled pivot {:.1e}",
+            results.min_pivot_ratio.unwrap_or(f64::NAN)
+        ),
+    });
     if let Some(w) = results.linearity.warning() {
         eprintln!("{w}");
     }
