@@ -470,7 +470,12 @@ fn solver_flag_cg_agrees_with_direct_and_is_reported() {
     assert!(f(&d["min_pivot_ratio"]) > 0.0);
     assert_eq!(c["linear_solver"]["method"], "cg");
     assert!(c["linear_solver"]["iterations"].as_u64().unwrap() > 0);
-    assert!(f(&c["linear_solver"]["relative_residual"]) <= 1e-10);
+    let res = f(&c["linear_solver"]["relative_residual"]);
+    assert!(
+        res <= 1e-10_f64.max(f(&c["linear_solver"]["residual_floor"])),
+        "{c}"
+    );
+    assert!(d["linear_solver"]["residual_floor"].is_null());
     assert!(c["min_pivot_ratio"].is_null());
     // A small mesh: auto is the direct solver.
     assert_eq!(a["linear_solver"]["method"], "direct");

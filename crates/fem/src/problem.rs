@@ -134,6 +134,7 @@ fn solve_linear(
                 method: SolveMethod::Direct,
                 iterations: None,
                 relative_residual: None,
+                residual_floor: None,
             };
             Ok((u, r, Some(sys.min_pivot_ratio()), info))
         }
@@ -145,6 +146,7 @@ fn solve_linear(
                 method: SolveMethod::Cg,
                 iterations: Some(cg.iterations),
                 relative_residual: Some(cg.relative_residual),
+                residual_floor: Some(cg.rounding_floor),
             };
             Ok((u, r, None, info))
         }

@@ -50,7 +50,10 @@ fn cg_vs_direct(
 ) -> (f64, usize) {
     let sys = IterativeSystem::new(k, fixed, s).unwrap();
     let (u, info) = sys.solve(f).unwrap();
-    assert!(info.relative_residual <= s.rel_tol, "{info:?}");
+    assert!(
+        info.relative_residual <= s.rel_tol.max(info.rounding_floor),
+        "{info:?}"
+    );
     let direct = ReducedSystem::new(k, fixed).unwrap();
     let ud = direct.solve(f).unwrap();
     let r = sys.reactions(&u, f).unwrap();
@@ -375,8 +378,10 @@ fn bad_inputs_give_specific_errors() {
     one.fix_node(0).unwrap();
     let e = IterativeSystem::new(&k, &one, &CgSettings::default()).unwrap_err();
     assert!(e.to_string().contains("rotation about axis"), "{e}");
-    let mut s = CgSettings::default();
-    s.rel_tol = 0.0;
+    let s = CgSettings {
+        rel_tol: 0.0,
+        ..Default::default()
+    };
     let mut fixed = FixedDofs::for_mesh(&mesh);
     fixed.fix_plane(2, 0.0, 1e-9).unwrap();
     assert!(IterativeSystem::new(&k, &fixed, &s).is_err());

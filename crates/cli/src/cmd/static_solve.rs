@@ -55,7 +55,7 @@ pub struct Args {
     pub json: Option<PathBuf>,
     /// Linear solver: `direct` (sparse Cholesky), `cg` (conjugate gradients with a
     /// smoothed-aggregation multigrid, relative residual 1e-10) or `auto` (direct below
-    /// 150 000 free dofs, cg from there) (default: auto).
+    /// 40 000 free dofs, cg from there) (default: auto).
     #[arg(long, value_name = "auto|direct|cg", default_value = "auto")]
     pub solver: LinearSolver,
 }
@@ -258,7 +258,8 @@ struct Results {
     /// Smallest pivot of the scaled reduced stiffness (conditioning indicator, 1 = best);
     /// null when CG solved the system.
     min_pivot_ratio: Option<f64>,
-    /// Which linear solver ran: method, CG iterations and relative residual (null for direct).
+    /// Which linear solver ran: method, CG iterations, relative residual and its rounding
+    /// floor (null for direct).
     linear_solver: LinearSolveInfo,
     /// The default support (absent when --fix or --fix-nodes chose the nodes).
     support: Option<SupportEcho>,
@@ -397,7 +398,8 @@ pub fn run(args: Args, ctx: &Ctx) -> anyhow::Result<ExitCode> {
         loads: f,
         gravity: gravity.then_some([0.0, 0.0, -args.g]),
     };
-    let sol = static_solve_with(&problem, &LinearSolverSettings::with_method(args.solver))
+    let solver = LinearSolverSettings::with_method(args.solver);
+    let sol = static_solve_with(&problem, &solver)
         .with_context(|| format!("static solve of {}", body.name))?;
     let solve_s = t_solve.elapsed().as_secs_f64();
     spinner.finish_and_clear();
@@ -556,7 +558,14 @@ pub fn run(args: Args, ctx: &Ctx) -> anyhow::Result<ExitCode> {
     let ls = &results.linear_solver;
     ctx.say(match (ls.method, ls.iterations, ls.relative_residual) {
         (SolveMethod::Cg, Some(it), Some(res)) => format!(
-            "  linear solver: cg (multigrid-preconditioned), {it} iterations, relative residual {res:.1e}"
+            "  linear solver: cg (multigrid-preconditioned), {it} iterations, relative residual \
+             {res:.1e}{}",
+            match ls.residual_floor {
+                Some(fl) if res > solver.cg.rel_tol => {
+                    format!(" (at its rounding floor {fl:.1e}, above the tolerance)")
+                }
+                _ => String::new(),
+            }
         ),
         _ => format!(
             "  linear solver: direct (sparse Cholesky), smallest scaled pivot {:.1e}",

@@ -734,7 +734,7 @@ fn dense_cholesky(a: &CsrMatrix, level: usize) -> Result<Mat<f64>, FemError> {
     .map_err(|_| singular("not positive definite".into()))?;
     for i in 0..n {
         let piv = m[(i, i)] * m[(i, i)];
-        if !(piv > 1e-12 * diag[i]) {
+        if piv.is_nan() || piv <= 1e-12 * diag[i] {
             return Err(singular(format!(
                 "nearly singular (pivot {i} is {:.1e} of its diagonal)",
                 piv / diag[i]

@@ -123,6 +123,24 @@ impl CsrMatrix {
             });
     }
 
+    /// `y = |A| |x|` (entrywise absolute values), for rounding-error bounds.
+    pub(crate) fn abs_mul_vec_into(&self, x: &[f64], y: &mut [f64]) {
+        assert!(x.len() == self.ncols && y.len() == self.nrows);
+        y.par_chunks_mut(ROW_CHUNK)
+            .enumerate()
+            .for_each(|(c, out)| {
+                let i0 = c * ROW_CHUNK;
+                for (k, yi) in out.iter_mut().enumerate() {
+                    let (cols, vals) = self.row(i0 + k);
+                    let mut s = 0.0;
+                    for (&j, &v) in cols.iter().zip(vals) {
+                        s += (v * x[j]).abs();
+                    }
+                    *yi = s;
+                }
+            });
+    }
+
     /// `A x`. Errors when `x` has not `ncols` entries.
     pub fn mul_vec(&self, x: &[f64]) -> Result<Vec<f64>, String> {
         if x.len() != self.ncols {

@@ -10,8 +10,10 @@
 //!   `Direct`, `Cg`; [`LinearSolverSettings`] carries it with the CG settings.
 //!
 //! Convergence is measured by the *true* relative residual `‖f_f − K_ff u_f‖₂ / ‖f_f‖₂` of the
-//! reduced system (recomputed, not the recurrence's); a solve that does not reach
-//! [`CgSettings::rel_tol`] within [`CgSettings::max_iter`] iterations, or breaks down (a
+//! reduced system (recomputed, not the recurrence's), against [`CgSettings::rel_tol`] or, when
+//! that is below what double precision can resolve for the problem, the residual's rounding
+//! floor `ε ‖|K_ff||u_f| + |f_f|‖₂ / ‖f_f‖₂` (reported; see [`pcg`]); a solve that does not
+//! reach it within [`CgSettings::max_iter`] iterations, or breaks down (a
 //! non-positive curvature `pᵀKp` or `rᵀMr`, or a non-finite value), is an error
 //! ([`FemError::NotConverged`]) naming the residual reached — never a silent result.
 //!
@@ -32,7 +34,7 @@ use serde::{Deserialize, Serialize};
 /// Free-dof count from which [`LinearSolver::Auto`] uses conjugate gradients instead of the
 /// sparse Cholesky. Measured with `cargo bench -p softgrasp-fem --bench fem_bench -- --cg`
 /// (docs/benchmarks.md, issue #13).
-pub const AUTO_CG_MIN_FREE_DOFS: usize = 150_000;
+pub const AUTO_CG_MIN_FREE_DOFS: usize = 40_000;
 
 /// Which linear solver a static solve uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -195,6 +197,9 @@ pub struct LinearSolveInfo {
     /// True relative residual `‖f_f − K_ff u_f‖ / ‖f_f‖` reached by CG (`None` for the direct
     /// solver).
     pub relative_residual: Option<f64>,
+    /// Rounding floor of that residual, `ε ‖|K_ff||u_f| + |f_f|‖ / ‖f_f‖` ([`CgInfo`]); CG
+    /// stops at `max(rel_tol, floor)` (`None` for the direct solver).
+    pub residual_floor: Option<f64>,
 }
 
 /// Outcome of a converged [`pcg`].
@@ -204,6 +209,9 @@ pub struct CgInfo {
     pub iterations: usize,
     /// True relative residual `‖b − A x‖ / ‖b‖` at the end (0 for `b = 0`).
     pub relative_residual: f64,
+    /// Rounding floor `ε ‖|A||x| + |b|‖ / ‖b‖` of that residual at the end: the residual was
+    /// accepted when at most `max(rel_tol, rounding_floor)` (0 for `b = 0`).
+    pub rounding_floor: f64,
 }
 
 /// Most residual replacements (the recurrence's residual met the tolerance, the true one
@@ -214,9 +222,13 @@ const MAX_REPLACEMENTS: usize = 8;
 /// `a x = b` starting from the `x` given, `precond(r, z)` writing `z = M⁻¹ r` for a symmetric
 /// positive definite `M`.
 ///
-/// Convergence is declared on the recomputed residual `b − a x`; when the recurrence's
-/// residual meets `rel_tol` but the true one does not, the iteration restarts from the true
-/// residual.
+/// Convergence is declared on the recomputed residual `b − a x`: its relative norm must be at
+/// most `rel_tol`, or at most its rounding floor `ε ‖|a||x| + |b|‖ / ‖b‖` when that is larger
+/// (a tolerance below what double precision resolves for this problem: the computed residual
+/// of any double-precision `x`, the exact solution rounded included, is of that size — on a
+/// slender beam under its weight the floor is 2e-10…1e-9 and the Cholesky solution's own
+/// residual half of it). When the recurrence's residual meets the target but the true one
+/// does not, the iteration restarts from the true residual.
 ///
 /// Errors: lengths that do not match ([`FemError::InvalidInput`]); no convergence within
 /// `max_iter` iterations, or a breakdown ([`FemError::NotConverged`], with the residual
@@ -247,14 +259,20 @@ pub fn pcg(
         return Ok(CgInfo {
             iterations: 0,
             relative_residual: 0.0,
+            rounding_floor: 0.0,
         });
     }
-    let true_residual = |x: &[f64], r: &mut [f64]| -> f64 {
+    // The true residual and its rounding floor ε‖|A||x| + |b|‖/‖b‖: no double-precision x
+    // (a direct solver's included) has a computed residual reliably below the floor.
+    let mut absax = vec![0.0; n];
+    let mut true_residual = |x: &[f64], r: &mut [f64]| -> (f64, f64) {
         a.mul_vec_into(x, r);
-        for (ri, bi) in r.iter_mut().zip(b) {
+        a.abs_mul_vec_into(x, &mut absax);
+        for ((ri, bi), ai) in r.iter_mut().zip(b).zip(absax.iter_mut()) {
             *ri = bi - *ri;
+            *ai += bi.abs();
         }
-        norm(r) / bn
+        (norm(r) / bn, f64::EPSILON * norm(&absax) / bn)
     };
     let fail = |reason: String, iterations: usize, rel: f64| FemError::NotConverged {
         reason,
@@ -263,16 +281,19 @@ pub fn pcg(
         tolerance: rel_tol,
     };
     let mut r = vec![0.0; n];
-    let mut rel = true_residual(x, &mut r);
+    let (mut rel, mut floor) = true_residual(x, &mut r);
     if !rel.is_finite() {
         return Err(fail("the initial residual is not finite".into(), 0, rel));
     }
-    if rel <= rel_tol {
+    if rel <= rel_tol.max(floor) {
         return Ok(CgInfo {
             iterations: 0,
             relative_residual: rel,
+            rounding_floor: floor,
         });
     }
+    // The recurrence's residual is checked against this; raised to the floor once known.
+    let mut target = rel_tol;
     let mut z = vec![0.0; n];
     let mut q = vec![0.0; n];
     precond(&r, &mut z);
@@ -302,14 +323,16 @@ pub fn pcg(
             *ri -= alpha * qi;
         }
         rel = norm(&r) / bn;
-        if rel <= rel_tol {
-            rel = true_residual(x, &mut r);
-            if rel <= rel_tol {
+        if rel <= target {
+            (rel, floor) = true_residual(x, &mut r);
+            if rel <= rel_tol.max(floor) {
                 return Ok(CgInfo {
                     iterations: it,
                     relative_residual: rel,
+                    rounding_floor: floor,
                 });
             }
+            target = rel_tol.max(floor);
             replacements += 1;
             if replacements > MAX_REPLACEMENTS {
                 return Err(fail(
@@ -333,7 +356,7 @@ pub fn pcg(
             *pi = zi + beta * *pi;
         }
     }
-    let rel = true_residual(x, &mut r);
+    let (rel, _) = true_residual(x, &mut r);
     Err(fail(
         format!("maximum of {max_iter} iterations reached"),
         max_iter,
