@@ -6,7 +6,8 @@
 //!
 //! Run: `cargo bench -p softgrasp-fem --bench cg_bench` (cubes of ~10k, 50k, 100k, 300k
 //! tets); `SOFTGRASP_BENCH_1M=1` adds ~1M tets; `-- --cells 12,20` picks the cube sizes
-//! (cells per side, 6 tets per cell); `-- --column` uses the column of `fem_bench` instead
+//! (cells per side, 6 tets per cell); `-- --cg-only` skips the direct solver (for sizes whose
+//! factorization would not fit or take too long); `-- --column` uses the column of `fem_bench` instead
 //! (n × n × 2n cells on 0.1 × 0.1 × 0.2 m), `-- --beam` a slender beam (10n × n × n cells on
 //! 1.0 × 0.1 × 0.1 m, clamped at x = 0, bending under its weight): shapes on which the
 //! Cholesky fills in less and, for the beam, CG needs more iterations.
@@ -177,7 +178,13 @@ fn main() {
     );
     for n in cells {
         let mut lines = Vec::new();
-        for method in ["direct", "cg"] {
+        let cg_only = args.iter().any(|a| a == "--cg-only");
+        let methods: &[&str] = if cg_only { &["cg"] } else { &["direct", "cg"] };
+        if cg_only {
+            // Only the CG columns are measured; the direct ones print as NaN.
+            lines.push("RESULT".to_string());
+        }
+        for &method in methods {
             let out = dir.join(format!("{n}_{method}.bin"));
             let mut cmd = Command::new(&exe);
             cmd.args(["--child", &n.to_string(), method, out.to_str().unwrap()]);
@@ -206,7 +213,11 @@ fn main() {
         }
         let (d, c) = (&lines[0], &lines[1]);
         let num = |l: &str, k: &str| field(l, k).parse::<f64>().unwrap_or(f64::NAN);
-        let ud = read_u(&dir.join(format!("{n}_direct.bin")));
+        let ud = if cg_only {
+            read_u(&dir.join(format!("{n}_cg.bin")))
+        } else {
+            read_u(&dir.join(format!("{n}_direct.bin")))
+        };
         let uc = read_u(&dir.join(format!("{n}_cg.bin")));
         let big = ud.iter().fold(0.0f64, |m, x| m.max(x.abs()));
         let diff = ud
@@ -217,9 +228,9 @@ fn main() {
         let ct = num(c, "setup") + num(c, "solve");
         println!(
             "{:>8} {:>8} {:>7.3} | {:>8.3} {:>8.3} {:>7.0} | {:>8.3} {:>8.3} {:>7.0} {:>5} | {:>8.2}× {:>9.1e} | {} ({})",
-            field(d, "tets"),
-            field(d, "free"),
-            num(d, "asm"),
+            field(c, "tets"),
+            field(c, "free"),
+            num(c, "asm"),
             num(d, "setup"),
             num(d, "solve"),
             num(d, "peak"),

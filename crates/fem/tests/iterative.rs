@@ -14,11 +14,13 @@ use softgrasp_fem::iterative::{
     pcg, CgSettings, IterativeSystem, LinearSolver, LinearSolverSettings, Preconditioner,
     SolveMethod,
 };
-use softgrasp_fem::problem::{static_solve_with, StaticProblem};
+use softgrasp_fem::problem::{
+    static_solve_2d_with, static_solve_with, StaticProblem, StaticProblem2d,
+};
 use softgrasp_fem::solve::{FixedDofs, ReducedSystem};
 use softgrasp_fem::{FemError, Material};
 use softgrasp_mesh::generate::{tensor_box, uniform_ticks};
-use softgrasp_mesh::TetMesh;
+use softgrasp_mesh::{TetMesh, TriMesh};
 
 /// Box `[0,lx]×[0,ly]×[0,lz]` with `nx×ny×nz` cells, each split into 6 Kuhn tetrahedra.
 fn box_mesh(l: [f64; 3], n: [usize; 3]) -> TetMesh {
@@ -423,4 +425,60 @@ fn cg_is_deterministic_across_thread_counts() {
     let (u2, i2) = run(2);
     assert_eq!(i1, i2);
     assert!(u1.iter().zip(&u2).all(|(a, b)| a.to_bits() == b.to_bits()));
+}
+
+/// Plane stress (2 dofs per node, 3 rigid modes): a cantilever plate under its weight.
+#[test]
+fn cg_matches_direct_in_2d() {
+    let (nx, ny) = (60, 12);
+    let id = |i: usize, j: usize| i + (nx + 1) * j;
+    let mut nodes = Vec::new();
+    for j in 0..=ny {
+        for i in 0..=nx {
+            nodes.push([0.5 * i as f64 / nx as f64, 0.1 * j as f64 / ny as f64]);
+        }
+    }
+    let mut tris = Vec::new();
+    for j in 0..ny {
+        for i in 0..nx {
+            tris.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
+            tris.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
+        }
+    }
+    let mesh = TriMesh { nodes, tris };
+    let mut fixed = FixedDofs::for_tri_mesh(&mesh);
+    fixed.fix_plane(0, 0.0, 1e-9).unwrap();
+    let p = StaticProblem2d {
+        mesh: &mesh,
+        material: Material::new(1.0e6, 0.3, 1000.0).unwrap(),
+        thickness: 0.01,
+        fixed,
+        loads: vec![],
+        gravity: Some([0.0, -9.8]),
+    };
+    let cg =
+        static_solve_2d_with(&p, &LinearSolverSettings::with_method(LinearSolver::Cg)).unwrap();
+    let direct =
+        static_solve_2d_with(&p, &LinearSolverSettings::with_method(LinearSolver::Direct)).unwrap();
+    let flat = |u: &[[f64; 2]]| u.iter().flatten().copied().collect::<Vec<f64>>();
+    let d = rel_diff(&flat(&cg.displacement), &flat(&direct.displacement));
+    eprintln!("2d: {:?}, diff {d:e}", cg.linear_solver);
+    assert!(d < 1e-8, "2D: CG vs direct {d:e}");
+}
+
+/// Every dof prescribed: nothing to solve, the prescribed values come back.
+#[test]
+fn all_dofs_prescribed() {
+    let mesh = box_mesh([0.1, 0.1, 0.1], [2, 2, 2]);
+    let k = assemble_stiffness(&mesh, &Material::default()).unwrap();
+    let mut fixed = FixedDofs::for_mesh(&mesh);
+    for i in 0..mesh.nodes.len() {
+        for ax in 0..3 {
+            fixed.prescribe(i, ax, 1e-3 * (i + ax) as f64).unwrap();
+        }
+    }
+    let sys = IterativeSystem::new(&k, &fixed, &CgSettings::default()).unwrap();
+    let (u, info) = sys.solve(&vec![0.0; 3 * mesh.nodes.len()]).unwrap();
+    assert_eq!(info.iterations, 0);
+    assert_eq!(u[7], 1e-3 * (2 + 1) as f64);
 }

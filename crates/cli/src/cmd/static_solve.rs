@@ -55,7 +55,7 @@ pub struct Args {
     pub json: Option<PathBuf>,
     /// Linear solver: `direct` (sparse Cholesky), `cg` (conjugate gradients with a
     /// smoothed-aggregation multigrid, relative residual 1e-10) or `auto` (direct below
-    /// 40 000 free dofs, cg from there) (default: auto).
+    /// 50 000 free dofs, cg from there) (default: auto).
     #[arg(long, value_name = "auto|direct|cg", default_value = "auto")]
     pub solver: LinearSolver,
 }

@@ -487,7 +487,12 @@ fn aggregate(a: &CsrMatrix, blocks: &[usize], theta: f64) -> (Vec<usize>, usize)
         }
         let mut best: Option<(usize, f64)> = None;
         for &(j, s) in nbrs(b) {
-            if pass1[j] != NONE && best.is_none_or_lt(s) {
+            // (`Option::is_none_or` is newer than the MSRV 1.80.)
+            let stronger = match best {
+                None => true,
+                Some((_, b)) => s > b,
+            };
+            if pass1[j] != NONE && stronger {
                 best = Some((pass1[j], s));
             }
         }
@@ -509,20 +514,6 @@ fn aggregate(a: &CsrMatrix, blocks: &[usize], theta: f64) -> (Vec<usize>, usize)
         n_agg += 1;
     }
     (agg, n_agg)
-}
-
-/// `Option::is_none_or` is newer than the MSRV (1.80): the comparison it would spell.
-trait BestSoFar {
-    fn is_none_or_lt(&self, s: f64) -> bool;
-}
-
-impl BestSoFar for Option<(usize, f64)> {
-    fn is_none_or_lt(&self, s: f64) -> bool {
-        match self {
-            None => true,
-            Some((_, b)) => s > *b,
-        }
-    }
 }
 
 /// Tentative prolongator `T` (fine dofs × coarse dofs), the coarse near-null space

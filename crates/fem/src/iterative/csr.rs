@@ -99,6 +99,9 @@ impl CsrMatrix {
     }
 
     /// Column indices and values of row `i`.
+    ///
+    /// # Panics
+    /// When `i ≥ nrows()`, like slice indexing.
     pub fn row(&self, i: usize) -> (&[usize], &[f64]) {
         let r = self.ptr[i]..self.ptr[i + 1];
         (&self.col[r.clone()], &self.val[r])

@@ -32,9 +32,12 @@ use faer::sparse::SparseColMat;
 use serde::{Deserialize, Serialize};
 
 /// Free-dof count from which [`LinearSolver::Auto`] uses conjugate gradients instead of the
-/// sparse Cholesky. Measured with `cargo bench -p softgrasp-fem --bench fem_bench -- --cg`
-/// (docs/benchmarks.md, issue #13).
-pub const AUTO_CG_MIN_FREE_DOFS: usize = 40_000;
+/// sparse Cholesky: inside the measured crossover bracket of the least favourable shape
+/// benched, a slender beam (10:1:1, clamped end: direct faster at 36k free dofs, CG at 61k);
+/// cubes and columns cross over near 7 000 free dofs and CG is 2–3× faster there by 50k.
+/// Measured with `cargo bench -p softgrasp-fem --bench cg_bench` (docs/benchmarks.md,
+/// issue #13).
+pub const AUTO_CG_MIN_FREE_DOFS: usize = 50_000;
 
 /// Which linear solver a static solve uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
