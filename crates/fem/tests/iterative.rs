@@ -281,15 +281,17 @@ fn cube_iterations(n: usize) -> (usize, usize) {
 }
 
 /// Mesh independence: from a ~4k-tet cube to a ~35k-tet one (8× the elements) the CG
-/// iteration count with the multigrid at most doubles (with block Jacobi it would grow
-/// about 2×, by the mesh-size factor, on its own).
+/// iteration count with the multigrid at most doubles (block Jacobi's would about double by
+/// itself, with the mesh-size factor, from a count ten times larger).
 #[test]
 fn amg_iteration_count_is_bounded_under_refinement() {
     let (t1, i1) = cube_iterations(9);
     let (t2, i2) = cube_iterations(18);
     assert!(t1 >= 4000 && t2 >= 32_000, "{t1} {t2}");
     assert!(i2 <= 2 * i1, "iterations {i1} → {i2}");
-    assert!(i2 <= 60, "iterations {i2}");
+    // Smoothed aggregation gives 20 → 28 here; without the prolongator smoothing (ω = 0,
+    // plain aggregation) it is 25 → 47, which passes the 2× bound but not this one.
+    assert!(i2 <= 40, "iterations {i1} → {i2}");
 }
 
 /// Too few iterations: an error naming the residual reached, not a result.
@@ -392,6 +394,30 @@ fn bad_inputs_give_specific_errors() {
     let mut f = vec![0.0; 3 * mesh.nodes.len()];
     f[5] = f64::NAN;
     assert!(sys.solve(&f).is_err());
+    // A floating second body (every rigid motion of the whole is held, so only the solve can
+    // tell): an error, not a result.
+    let mut two = box_mesh([0.1, 0.1, 0.1], [3, 3, 3]);
+    let off = two.nodes.len();
+    let other = box_mesh([0.1, 0.1, 0.1], [3, 3, 3]);
+    two.nodes
+        .extend(other.nodes.iter().map(|p| [p[0] + 0.5, p[1], p[2] + 0.5]));
+    two.tets.extend(
+        other
+            .tets
+            .iter()
+            .map(|t| [t[0] + off, t[1] + off, t[2] + off, t[3] + off]),
+    );
+    let k2 = assemble_stiffness(&two, &Material::default()).unwrap();
+    let mut fixed2 = FixedDofs::for_mesh(&two);
+    fixed2.fix_plane(2, 0.0, 1e-9).unwrap();
+    let g2 = lumped_gravity(&two, 1000.0, [0.0, 0.0, -9.8]);
+    let r = IterativeSystem::new(&k2, &fixed2, &CgSettings::default()).and_then(|s| s.solve(&g2));
+    let e = r.map(|(_, info)| info).unwrap_err();
+    eprintln!("floating body: {e}");
+    assert!(
+        matches!(e, FemError::Singular { .. } | FemError::NotConverged { .. }),
+        "{e}"
+    );
     assert_eq!("cg".parse::<LinearSolver>().unwrap(), LinearSolver::Cg);
     assert!("gmres".parse::<LinearSolver>().is_err());
     let auto = LinearSolverSettings::default();
