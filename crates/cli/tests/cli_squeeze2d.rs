@@ -119,6 +119,38 @@ fn pure_and_stable_modes_from_a_scenario_file() {
 }
 
 #[test]
+fn a_third_force_is_resisted_with_the_least_work_and_compared_with_the_rigid_optimum() {
+    let dir = tempfile::tempdir().unwrap();
+    let j = dir.path().join("t.json");
+    let o = bin()
+        .args([
+            "squeeze2d",
+            "--young",
+            "1e5",
+            "--mu",
+            "0.8",
+            "--contacts",
+            "-0.05,0,0.05,0",
+            "--push",
+            "0,0.05,0,-0.5",
+            "--json",
+        ])
+        .arg(&j)
+        .output()
+        .unwrap();
+    assert_ok(&o);
+    let r = &json(&j)["results"];
+    let t = &r["third_force"];
+    assert!(f(&t["work"]) > 0.0);
+    assert!(f(&t["sigma"]) >= f(&t["sigma_min"]));
+    assert!(f(&t["rigid"]["relative_difference"]) < 0.5);
+    assert!(f(&r["run"]["rigid_motion_component"]["relative"]) < 1e-10);
+    // The finger forces balance the push.
+    let ff = &t["finger_forces"];
+    assert!((f(&ff[0][1]) + f(&ff[1][1]) - 0.5).abs() < 1e-9);
+}
+
+#[test]
 fn bad_input_exits_2_naming_the_key() {
     let dir = tempfile::tempdir().unwrap();
     for (toml, needle) in [
@@ -136,6 +168,15 @@ fn bad_input_exits_2_naming_the_key() {
         ),
         ("edge = \"big\"\n", "edge"),
         ("[engine]\ngap_tol = -1.0\n", "gap_tol"),
+        (
+            "third_force = { point = [0.0, 0.05], force = [0.0, 0.0] }\n",
+            "third_force",
+        ),
+        (
+            "mode = \"pure\"\nthird_force = { point = [0.0, 0.05], force = [0.0, -1.0] }\n",
+            "third_force",
+        ),
+        ("third_force = { point = [0.0, 0.05] }\n", "force"),
     ] {
         let sc = dir.path().join("bad.toml");
         std::fs::write(&sc, toml).unwrap();

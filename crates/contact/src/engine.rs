@@ -2722,7 +2722,11 @@ impl<const D: usize> Engine<D> {
                         if runaway {
                             let any_active = st.contacts.iter().any(|c| c.mode != Mode::Free);
                             break Status::Unsupported {
-                                would: if any_active { Would::Slide } else { Would::Fall },
+                                would: if any_active {
+                                    Would::Slide
+                                } else {
+                                    Would::Fall
+                                },
                                 param: st.param,
                             };
                         }

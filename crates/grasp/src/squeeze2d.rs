@@ -34,6 +34,13 @@
 //! grasp rigidly and stores no energy, so the search runs over relative motions `d₁ = −d₀`,
 //! the angle φ of `d₀` from the grip line: a sweep, then golden-section refinement.
 //!
+//! **Third force** ([`resist_third_force`]): a push `f₃` at `p₃` applied in proportion with
+//! the finger translations; among the translations that hold the object in place (no
+//! rigid-motion component at the end) and keep every contact in its cone without a finger
+//! slipping as a whole, the one with the least finger work. That work is the grasp quality
+//! (Jia, Guo, Lin, IJRR 2014); the finger forces are compared with the rigid optimum of
+//! §2.2.1 (`softgrasp_rigid::two_finger_2d`) at the same contact points.
+//!
 //! Units: SI (m, N, Pa, J); forces are per body of thickness `thickness`.
 use crate::GraspError;
 use nalgebra::{Matrix3, Vector2};
@@ -118,6 +125,9 @@ pub struct Squeeze2dSettings {
     /// Finger translation directions `[d₀, d₁]` for `mode = given`, scaled jointly to unit
     /// norm [toward each other along the grip line].
     pub direction: Option<[[f64; 2]; 2]>,
+    /// A push to resist with the least finger work ([`resist_third_force`]); replaces the
+    /// squeeze of `mode` [none].
+    pub third_force: Option<ThirdForce>,
     /// Contact engine settings (docs/contact.md).
     pub engine: Settings,
 }
@@ -140,6 +150,7 @@ impl Default for Squeeze2dSettings {
             squeeze: None,
             mode: SqueezeMode::Given,
             direction: None,
+            third_force: None,
             engine: Settings::default(),
         }
     }
@@ -245,6 +256,22 @@ impl Squeeze2dSettings {
             if self.mode != SqueezeMode::Given {
                 return Err(GraspError::input(
                     "direction is only used with mode = \"given\"".to_string(),
+                ));
+            }
+        }
+        if let Some(t) = &self.third_force {
+            finite_vec("third_force.point", &t.point)?;
+            finite_vec("third_force.force", &t.force)?;
+            if t.force == [0.0, 0.0] {
+                return Err(GraspError::input(
+                    "third_force.force must not be zero".to_string(),
+                ));
+            }
+            if self.mode != SqueezeMode::Given || self.direction.is_some() || self.squeeze.is_some()
+            {
+                return Err(GraspError::input(
+                    "third_force finds its own squeeze: leave mode, direction and squeeze out"
+                        .to_string(),
                 ));
             }
         }
@@ -514,7 +541,7 @@ impl Squeeze2dSetup {
     /// Boundary nodes within reach of a finger that travels at most `travel`: reference gap
     /// to it at most `2 travel + 2 edge` (a node beyond that cannot close its gap; the run
     /// checks every other boundary node for penetration and widens the set if one does).
-    fn candidates(&self, travel: f64, all: bool) -> Vec<usize> {
+    fn candidates(&self, travel: f64, all: bool, extra: Option<usize>) -> Vec<usize> {
         let reach = 2.0 * travel + 2.0 * self.edge;
         let mut c: Vec<usize> = self
             .boundary
@@ -531,6 +558,7 @@ impl Squeeze2dSetup {
                 })
             })
             .collect();
+        c.extend(extra);
         c.sort_unstable();
         c.dedup();
         c
@@ -880,6 +908,17 @@ impl Squeeze2dSetup {
     /// Squeezes from the touching position along the direction `dir` (scaled to unit norm)
     /// to magnitude `s`.
     pub fn run(&self, dir: [[f64; 2]; 2], s: f64) -> Result<SqueezeRun, GraspError> {
+        self.run_pushed(dir, s, None)
+    }
+
+    /// [`Self::run`] with a push `(node, force)` ramped from 0 to its full value over the
+    /// squeeze, stopping when a finger slips as a whole.
+    pub fn run_pushed(
+        &self,
+        dir: [[f64; 2]; 2],
+        s: f64,
+        push: Option<(usize, [f64; 2])>,
+    ) -> Result<SqueezeRun, GraspError> {
         let norm = (dir.iter().flatten().map(|x| x * x).sum::<f64>()).sqrt();
         if !(norm > 0.0 && norm.is_finite()) {
             return Err(GraspError::input(format!(
@@ -890,9 +929,9 @@ impl Squeeze2dSetup {
         let travel = s * dir.iter().map(|d| d[0].hypot(d[1])).fold(0.0, f64::max);
         let mut all = false;
         loop {
-            let cands = self.candidates(travel, all);
+            let cands = self.candidates(travel, all, push.map(|p| p.0));
             let eng = self.engine(&cands)?;
-            let run = self.run_with(&eng, dir, s)?;
+            let run = self.run_with(&eng, dir, s, push)?;
             // A state that breaks the invariants is a numerical failure, never a result (seen:
             // an ellipse turning out of round fingers, every contact broken, reported as
             // completed with an equilibrium residual of 1e286).
@@ -941,13 +980,30 @@ impl Squeeze2dSetup {
         eng: &Engine<2>,
         dir: [[f64; 2]; 2],
         s: f64,
+        push: Option<(usize, [f64; 2])>,
     ) -> Result<SqueezeRun, GraspError> {
         let mut st = eng.initial_state();
         eng.reset_energy(&mut st);
-        let stage = Stage::translate(
+        let mut stage = Stage::translate(
             vec![V2::new(dir[0][0], dir[0][1]), V2::new(dir[1][0], dir[1][1])],
             s,
         );
+        if let Some((node, f)) = push {
+            let a = eng
+                .body
+                .nodes
+                .binary_search(&node)
+                .map_err(|_| GraspError::input(format!("push node {node} is no candidate")))?;
+            let mut extra = vec![0.0; eng.body.m];
+            for d in 0..2 {
+                if let Some(p) = eng.body.dof[a][d] {
+                    extra[p] = f[d];
+                }
+            }
+            eng.set_extra_load(&mut st, extra);
+            stage.extra_rate = 1.0 / s;
+            stage.stop_on_gross_slip = vec![0, 1];
+        }
         let res = eng.run_stage(&mut st, &stage);
         let events: Vec<EventRecord> = res
             .events
@@ -1252,6 +1308,272 @@ pub fn stable_squeeze(
     ))
 }
 
+/// A known push on the object (the §2.2.1 "third force").
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ThirdForce {
+    /// Point of application (m); the nearest boundary node takes the force.
+    pub point: [f64; 2],
+    /// The force (N).
+    pub force: [f64; 2],
+}
+
+/// The rigid optimum of §2.2.1 at the soft grasp's contact points, for comparison.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RigidComparison {
+    /// Least total normal force (`Σ f_n`): forces of fingers 0 and 1 (N).
+    pub least_squeeze_forces: Option<[[f64; 2]; 2]>,
+    /// The thesis's objective `Σ f_n²`: forces (N).
+    pub sum_normal_squared_forces: Option<[[f64; 2]; 2]>,
+    /// Largest relative difference of the soft finger forces from the least-squeeze ones.
+    pub relative_difference: Option<f64>,
+}
+
+/// Result of [`resist_third_force`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ThirdForceResult {
+    /// The push as given.
+    pub push: ThirdForce,
+    /// Node taking it, and its position (m).
+    pub node: usize,
+    /// Its position (m).
+    pub node_position: [f64; 2],
+    /// The relative approach σ along the grip line at the optimum (m).
+    pub sigma: f64,
+    /// Finger translations `[s d₀, s d₁]` at the optimum (m).
+    pub translations: [[f64; 2]; 2],
+    /// Least finger work (J): the grasp quality.
+    pub work: f64,
+    /// Finger forces at the end (N).
+    pub finger_forces: [[f64; 2]; 2],
+    /// Smallest σ that resists the push (m).
+    pub sigma_min: f64,
+    /// `(σ, work)` of the resisting squeezes tried.
+    pub sweep: Vec<(f64, f64)>,
+    /// Squeezes run.
+    pub evaluations: usize,
+    /// The rigid optimum at the same contact points.
+    pub rigid: RigidComparison,
+    /// The optimal squeeze with the push.
+    pub run: SqueezeRun,
+}
+
+/// The finger translations that resist a push `f₃` at `p₃` with the least finger work.
+///
+/// The push is applied in proportion with the finger translations (both ramp from zero). Of
+/// the translations, the relative approach σ along the grip line is the parameter; the common
+/// translation and the relative motion across the grip line (three numbers) are found by
+/// Newton's method so that the object ends where it started (no rigid-motion component: the
+/// fingers hold it in place). A squeeze resists when the path completes with both fingers
+/// pressing and neither slipping as a whole. σ_min, the least resisting σ, is bracketed by
+/// doubling and bisection (to 1e-7 relative); the work is then scanned on [σ_min, 4 σ_min]
+/// and the least is kept.
+pub fn resist_third_force(
+    setup: &Squeeze2dSetup,
+    push: ThirdForce,
+) -> Result<ThirdForceResult, GraspError> {
+    use nalgebra::{Matrix3, Vector3};
+    let q = V2::new(push.point[0], push.point[1]);
+    let node = setup
+        .boundary
+        .iter()
+        .min_by(|a, b| {
+            (setup.pos(a.node) - q)
+                .norm()
+                .total_cmp(&(setup.pos(b.node) - q).norm())
+        })
+        .expect("boundary is not empty")
+        .node;
+    if setup.touch.contains(&node) {
+        return Err(GraspError::input(format!(
+            "third_force.point {:?}: its nearest boundary node {node} is a finger's contact",
+            push.point
+        )));
+    }
+    let g = V2::new(setup.grip[0], setup.grip[1]);
+    let p = V2::new(-g[1], g[0]);
+    let l = setup.width;
+    let trans = |sigma: f64, c: &Vector3<f64>| -> [[f64; 2]; 2] {
+        let d0 = V2::new(c[0], c[1]) + g * (0.5 * sigma) + p * (0.5 * c[2]);
+        let d1 = V2::new(c[0], c[1]) - g * (0.5 * sigma) - p * (0.5 * c[2]);
+        [[d0[0], d0[1]], [d1[0], d1[1]]]
+    };
+    let mut evals = 0usize;
+    let mut eval = |t: [[f64; 2]; 2]| -> Result<Option<SqueezeRun>, GraspError> {
+        evals += 1;
+        let norm = t.iter().flatten().map(|x| x * x).sum::<f64>().sqrt();
+        let r = match setup.run_pushed(t, norm, Some((node, push.force))) {
+            Ok(r) => r,
+            Err(GraspError::Breakdown { .. }) => return Ok(None),
+            Err(e) => return Err(e),
+        };
+        Ok((r.status.completed() && r.held).then_some(r))
+    };
+    let rig = |r: &SqueezeRun| {
+        let c = &r.rigid_motion_component;
+        Vector3::new(c.tx, c.ty, c.r * l)
+    };
+    // The held squeeze at σ: Newton on the common and across-grip translations.
+    let warm = Vector3::<f64>::zeros();
+    let mut held_at =
+        |sigma: f64, warm: &mut Vector3<f64>| -> Result<Option<SqueezeRun>, GraspError> {
+            let mut c = *warm;
+            let Some(mut run) = eval(trans(sigma, &c))? else {
+                return Ok(None);
+            };
+            for _ in 0..25 {
+                let f = rig(&run);
+                if run.rigid_motion_component.relative <= 1e-10 {
+                    *warm = c;
+                    return Ok(Some(run));
+                }
+                let h = 1e-6 * sigma;
+                let mut j = Matrix3::<f64>::zeros();
+                for k in 0..3 {
+                    let mut cp = c;
+                    cp[k] += h;
+                    let Some(rp) = eval(trans(sigma, &cp))? else {
+                        return Ok(None);
+                    };
+                    let fp = rig(&rp);
+                    for r in 0..3 {
+                        j[(r, k)] = (fp[r] - f[r]) / h;
+                    }
+                }
+                let Some(step) = j.lu().solve(&(-f)) else {
+                    return Ok(None);
+                };
+                let mut t = 1.0;
+                let mut ok = false;
+                for _ in 0..8 {
+                    let cn = c + t * step;
+                    if let Some(rn) = eval(trans(sigma, &cn))? {
+                        if rig(&rn).norm() < f.norm() {
+                            c = cn;
+                            run = rn;
+                            ok = true;
+                            break;
+                        }
+                    }
+                    t *= 0.5;
+                }
+                if !ok {
+                    return Ok(None);
+                }
+            }
+            Ok(None)
+        };
+    // Bracket σ_min.
+    let mut lo = 0.0;
+    let mut hi = 1e-4 * l;
+    let mut best: Option<(f64, SqueezeRun, Vector3<f64>)> = None;
+    for _ in 0..24 {
+        let mut w = warm;
+        if let Some(r) = held_at(hi, &mut w)? {
+            best = Some((hi, r, w));
+            break;
+        }
+        lo = hi;
+        hi *= 2.0;
+    }
+    let Some((mut s_hi, mut r_hi, mut w_hi)) = best else {
+        return Err(GraspError::Breakdown {
+            reason: format!(
+                "third force: no squeeze up to σ = {hi:.3e} m resists the push {:?} at node {node}",
+                push.force
+            ),
+        });
+    };
+    while s_hi - lo > 1e-7 * s_hi {
+        let mid = 0.5 * (lo + s_hi);
+        let mut w = w_hi;
+        match held_at(mid, &mut w)? {
+            Some(r) => {
+                s_hi = mid;
+                r_hi = r;
+                w_hi = w;
+            }
+            None => lo = mid,
+        }
+    }
+    let sigma_min = s_hi;
+    let work = |r: &SqueezeRun| r.last().work;
+    let mut sweep = vec![(sigma_min, work(&r_hi))];
+    let mut opt = (sigma_min, r_hi);
+    let mut w = w_hi;
+    for k in 1..=8 {
+        let sigma = sigma_min * (1.0 + 3.0 * k as f64 / 8.0);
+        if let Some(r) = held_at(sigma, &mut w)? {
+            sweep.push((sigma, work(&r)));
+            if work(&r) < work(&opt.1) {
+                opt = (sigma, r);
+            }
+        }
+    }
+    let (sigma, run) = opt;
+    let translations = {
+        let d = run.direction;
+        [
+            [run.squeeze * d[0][0], run.squeeze * d[0][1]],
+            [run.squeeze * d[1][0], run.squeeze * d[1][1]],
+        ]
+    };
+    let finger_forces = run.last().finger_forces;
+    // The rigid optimum of §2.2.1 at the same points.
+    let contacts: [softgrasp_rigid::Contact2; 2] = std::array::from_fn(|k| {
+        let x = setup.pos(setup.touch[k]);
+        softgrasp_rigid::Contact2 {
+            position: [x[0], x[1]],
+            normal: setup.finger_normal[k],
+            mu: setup.settings.mu,
+        }
+    });
+    let pn = setup.pos(node);
+    let loads = [softgrasp_rigid::Load2::Force {
+        point: [pn[0], pn[1]],
+        force: push.force,
+    }];
+    let forces_of = |obj: softgrasp_rigid::Objective| -> Option<[[f64; 2]; 2]> {
+        let sol = softgrasp_rigid::two_finger_2d(&contacts, &loads, obj, 1e-9).ok()?;
+        if sol.contacts.len() != 2 {
+            return None;
+        }
+        Some(std::array::from_fn(|k| {
+            [sol.contacts[k].force[0], sol.contacts[k].force[1]]
+        }))
+    };
+    let least = forces_of(softgrasp_rigid::Objective::SumNormal);
+    let sq = forces_of(softgrasp_rigid::Objective::SumNormalSquared);
+    let relative_difference = least.map(|rf| {
+        let scale = rf
+            .iter()
+            .map(|f| f[0].hypot(f[1]))
+            .fold(0.0f64, f64::max)
+            .max(1e-300);
+        (0..2)
+            .map(|k| (finger_forces[k][0] - rf[k][0]).hypot(finger_forces[k][1] - rf[k][1]) / scale)
+            .fold(0.0f64, f64::max)
+    });
+    Ok(ThirdForceResult {
+        push,
+        node,
+        node_position: [pn[0], pn[1]],
+        sigma,
+        translations,
+        work: work(&run),
+        finger_forces,
+        sigma_min,
+        sweep,
+        evaluations: evals,
+        rigid: RigidComparison {
+            least_squeeze_forces: least,
+            sum_normal_squared_forces: sq,
+            relative_difference,
+        },
+        run,
+    })
+}
+
 /// Result of [`run`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Squeeze2dResult {
@@ -1271,11 +1593,69 @@ pub struct Squeeze2dResult {
     pub pure: Option<PureSearch>,
     /// The stable-squeeze search (mode = stable).
     pub stable: Option<StableSearch>,
+    /// The least-work resistance of a third force (`third_force` given); `run` is its squeeze.
+    pub third_force: Option<ThirdForceSummary>,
+}
+
+/// [`ThirdForceResult`] without its run (which is the result's `run`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ThirdForceSummary {
+    /// The push as given.
+    pub push: ThirdForce,
+    /// Node taking it.
+    pub node: usize,
+    /// Its position (m).
+    pub node_position: [f64; 2],
+    /// Relative approach σ at the optimum (m).
+    pub sigma: f64,
+    /// Least resisting σ (m).
+    pub sigma_min: f64,
+    /// Finger translations at the optimum (m).
+    pub translations: [[f64; 2]; 2],
+    /// Least finger work (J): the grasp quality.
+    pub work: f64,
+    /// Finger forces at the end (N).
+    pub finger_forces: [[f64; 2]; 2],
+    /// `(σ, work)` of the resisting squeezes tried.
+    pub sweep: Vec<(f64, f64)>,
+    /// Squeezes run.
+    pub evaluations: usize,
+    /// The rigid optimum at the same contact points.
+    pub rigid: RigidComparison,
 }
 
 /// Runs the squeeze the settings ask for.
 pub fn run(setup: &Squeeze2dSetup) -> Result<Squeeze2dResult, GraspError> {
     let s = setup.squeeze;
+    if let Some(push) = setup.settings.third_force {
+        let t = resist_third_force(setup, push)?;
+        let g = setup.grip;
+        let d = t.translations;
+        let approach = (d[0][0] - d[1][0]) * g[0] + (d[0][1] - d[1][1]) * g[1];
+        return Ok(Squeeze2dResult {
+            object: setup.label.clone(),
+            nodes: setup.mesh.nodes.len(),
+            triangles: setup.mesh.tris.len(),
+            mode: setup.settings.mode,
+            approach,
+            pure: None,
+            stable: None,
+            third_force: Some(ThirdForceSummary {
+                push: t.push,
+                node: t.node,
+                node_position: t.node_position,
+                sigma: t.sigma,
+                sigma_min: t.sigma_min,
+                translations: t.translations,
+                work: t.work,
+                finger_forces: t.finger_forces,
+                sweep: t.sweep,
+                evaluations: t.evaluations,
+                rigid: t.rigid,
+            }),
+            run: t.run,
+        });
+    }
     let (run, pure, stable) = match setup.settings.mode {
         SqueezeMode::Given => {
             let d = setup
@@ -1305,5 +1685,6 @@ pub fn run(setup: &Squeeze2dSetup) -> Result<Squeeze2dResult, GraspError> {
         run,
         pure,
         stable,
+        third_force: None,
     })
 }

@@ -369,3 +369,69 @@ fn frictionless_disc_between_plates_matches_the_plane_stress_contact_half_width(
     assert!(errs[2] < 0.02, "{errs:?}");
     assert!(errs.windows(2).all(|w| w[1] < w[0]), "{errs:?}");
 }
+
+/// The thesis's §2.2.1 disc (radius 2 m, μ = 0.8, fingers at (−1, −√3) and (0, 2), push
+/// (−2, 0) N at (2, 0)) made soft: the least finger work falls as 1/E, and the finger forces
+/// tend to the rigid optimum at the same contact points as E grows (measured relative
+/// differences 0.68, 0.18, 7e-9 at E = 1e3, 1e4, 1e5 Pa: at 1e5 each contact is one node,
+/// whose forces are exactly balanced and so lie in the rigid family, at its cone boundary).
+#[test]
+fn the_soft_third_force_resistance_tends_to_the_rigid_optimum_as_e_grows() {
+    use squeeze2d::ThirdForce;
+    let mut rows = Vec::new();
+    for e in [1e3, 1e4, 1e5] {
+        let su = setup(|s| {
+            s.shape = Some(softgrasp_mesh::generate::planar::Planar::Disc { radius: 2.0 });
+            s.edge = Some(2.0 / 16.0);
+            s.young = e;
+            s.mu = 0.8;
+            s.contacts = Some([[-1.0, -3f64.sqrt()], [0.0, 2.0]]);
+        });
+        let r = squeeze2d::resist_third_force(
+            &su,
+            ThirdForce {
+                point: [2.0, 0.0],
+                force: [-2.0, 0.0],
+            },
+        )
+        .unwrap();
+        r.run.invariants.within_spec().unwrap();
+        // Held in place, in equilibrium with the push.
+        assert!(r.run.rigid_motion_component.relative <= 1e-10);
+        let f = r.finger_forces;
+        let res = (f[0][0] + f[1][0] - 2.0).hypot(f[0][1] + f[1][1]);
+        assert!(res < 1e-9, "forces {f:?} do not balance the push");
+        // A smaller squeeze does not resist it.
+        let lower_t = {
+            let g = su.grip;
+            let k = 0.9;
+            let t = r.translations;
+            let c = [0.5 * (t[0][0] + t[1][0]), 0.5 * (t[0][1] + t[1][1])];
+            let h = [0.5 * (t[0][0] - t[1][0]), 0.5 * (t[0][1] - t[1][1])];
+            let hg = h[0] * g[0] + h[1] * g[1];
+            let h2 = [h[0] - (1.0 - k) * hg * g[0], h[1] - (1.0 - k) * hg * g[1]];
+            [[c[0] + h2[0], c[1] + h2[1]], [c[0] - h2[0], c[1] - h2[1]]]
+        };
+        let norm = lower_t.iter().flatten().map(|x| x * x).sum::<f64>().sqrt();
+        let lower = su.run_pushed(lower_t, norm, Some((r.node, [-2.0, 0.0])));
+        let resisted = matches!(&lower, Ok(run) if run.status.completed() && run.held);
+        assert!(!resisted, "E = {e}: 90 % of the squeeze still resists");
+        let d = r.rigid.relative_difference.unwrap();
+        eprintln!(
+            "E {e:e}: work {:.4e} J, W·E {:.4e}, force difference {d:.3e}",
+            r.work,
+            r.work * e
+        );
+        rows.push((e, r.work, d));
+    }
+    for w in rows.windows(2) {
+        assert!(w[1].1 < w[0].1, "work must fall with E: {rows:?}");
+        assert!(
+            w[1].2 < w[0].2,
+            "forces must approach the rigid optimum: {rows:?}"
+        );
+        let ratio = (w[1].1 * w[1].0) / (w[0].1 * w[0].0);
+        assert!((ratio - 1.0).abs() < 0.1, "work not ∝ 1/E: {rows:?}");
+    }
+    assert!(rows[2].2 < 1e-6, "{rows:?}");
+}

@@ -68,6 +68,10 @@ pub struct Args {
     /// [toward each other along the grip line].
     #[arg(long, value_delimiter = ',', num_args = 1, allow_hyphen_values = true)]
     pub direction: Option<Vec<f64>>,
+    /// A third force "px,py,fx,fy" (point in m, force in N) to resist with the least finger
+    /// work; the squeeze is then found, not given [none].
+    #[arg(long, value_delimiter = ',', num_args = 1, allow_hyphen_values = true)]
+    pub push: Option<Vec<f64>>,
     /// Write the JSON result here.
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -93,6 +97,7 @@ axis = 30.0                # grip line, degrees from +x                     [0]
 # squeeze = 0.004          # magnitude of the stacked finger translations, m [5 % approach]
 mode = "pure"              # given | pure | stable                          [given]
 # direction = [[1.0, 0.0], [-1.0, 0.0]]    # mode = "given": d0, d1         [toward each other]
+# third_force = { point = [0.05, 0.0], force = [-0.5, 0.0] }  # resist it with least work (no mode)
 
 [engine]                   # contact engine (docs/contact.md)
 max_slip_turn = 0.05       # rad                                            [0.05]
@@ -163,6 +168,13 @@ fn settings_from(a: &Args) -> anyhow::Result<Squeeze2dSettings> {
     if let Some(d) = &a.direction {
         s.direction = Some(pair("--direction", d)?);
     }
+    if let Some(p) = &a.push {
+        let v = pair("--push", p)?;
+        s.third_force = Some(squeeze2d::ThirdForce {
+            point: v[0],
+            force: v[1],
+        });
+    }
     s.validate()?;
     Ok(s)
 }
@@ -188,6 +200,7 @@ pub fn run(a: Args, ctx: &Ctx) -> anyhow::Result<ExitCode> {
         setup.width
     ));
     let sp = ctx.spinner(match settings.mode {
+        _ if settings.third_force.is_some() => "least-work resistance of the push",
         SqueezeMode::Given => "squeeze",
         SqueezeMode::Pure => "pure-squeeze search",
         SqueezeMode::Stable => "stable-squeeze search",
@@ -225,15 +238,40 @@ pub fn run(a: Args, ctx: &Ctx) -> anyhow::Result<ExitCode> {
 fn summarize(res: &Squeeze2dResult, ctx: &Ctx, secs: f64) {
     let r = &res.run;
     let d = r.direction;
+    let what = if res.third_force.is_some() {
+        "Least-work resisting".to_string()
+    } else {
+        format!("{:?}", res.mode)
+    };
     ctx.say(format!(
-        "{:?} squeeze: s = {:.4e} m along d0 = ({:.5}, {:.5}), d1 = ({:.5}, {:.5}); approach {:.4e} m",
-        res.mode, r.squeeze, d[0][0], d[0][1], d[1][0], d[1][1], res.approach
+        "{what} squeeze: s = {:.4e} m along d0 = ({:.5}, {:.5}), d1 = ({:.5}, {:.5}); approach {:.4e} m",
+        r.squeeze, d[0][0], d[0][1], d[1][0], d[1][1], res.approach
     ));
     if let Some(p) = &res.pure {
         ctx.say(format!(
             "  pure search: {} Newton iterations, {} squeezes, rigid component {:.2e}",
             p.iterations, p.evaluations, p.residual
         ));
+    }
+    if let Some(t) = &res.third_force {
+        ctx.say(format!(
+            "  push ({:.4}, {:.4}) N at node {} ({:.4}, {:.4}): least finger work {:.4e} J at σ = {:.4e} m (σ_min {:.4e}), {} squeezes",
+            t.push.force[0],
+            t.push.force[1],
+            t.node,
+            t.node_position[0],
+            t.node_position[1],
+            t.work,
+            t.sigma,
+            t.sigma_min,
+            t.evaluations
+        ));
+        if let (Some(rf), Some(d)) = (&t.rigid.least_squeeze_forces, t.rigid.relative_difference) {
+            ctx.say(format!(
+                "  rigid optimum at the same points (§2.2.1): f0 ({:.4}, {:.4}) N, f1 ({:.4}, {:.4}) N; soft differs by {:.2e} (relative)",
+                rf[0][0], rf[0][1], rf[1][0], rf[1][1], d
+            ));
+        }
     }
     if let Some(s) = &res.stable {
         ctx.say(format!(
@@ -429,9 +467,13 @@ fn write_picture(
         (p[0] + u[2 * a], p[1] + u[2 * a + 1])
     };
     let mut pic = SqueezePicture::new(&format!(
-        "{}: {:?} squeeze s = {:.2} mm, μ = {}",
+        "{}: {} squeeze s = {:.2} mm, μ = {}",
         setup.label,
-        res.mode,
+        if res.third_force.is_some() {
+            "least-work resisting".to_string()
+        } else {
+            format!("{:?}", res.mode)
+        },
         1e3 * res.run.squeeze,
         setup.settings.mu
     ));
@@ -481,6 +523,10 @@ fn write_picture(
             pic.arrows
                 .push((mid, (l.finger_forces[k][0], l.finger_forces[k][1])));
         }
+    }
+    if let Some(t) = &res.third_force {
+        let n = t.node;
+        pic.arrows.push((x(n), (t.push.force[0], t.push.force[1])));
     }
     let mut files = 0;
     for ext in ["png", "svg"] {
