@@ -109,7 +109,7 @@ pub struct Squeeze2dSettings {
     /// Finger geometry [flat].
     pub finger: FingerKind,
     /// Flat: half-length; round: radius (m) [flat: 0.6 × the object's half-width across the
-    /// grip line; round: 0.5 × its half-width along it].
+    /// grip line, at least 0.6 × a flat side it rests on; round: 0.5 × its half-width along it].
     pub finger_size: Option<f64>,
     /// Direction of the grip line, degrees from +x [0]: finger 0 touches the object's
     /// extreme point against it, finger 1 the extreme point along it.
@@ -430,13 +430,46 @@ impl Squeeze2dSetup {
         let pos = |i: usize| V2::new(mesh.nodes[i][0], mesh.nodes[i][1]);
         // Finger normals (into the body) and the nodes they first touch: the support point of
         // the body in the direction −n.
-        let support = |n: V2| -> usize {
-            boundary
+        // The support set of the body in the direction −n (a point on a smooth body, a whole
+        // side of a polygon) and the point of the face the finger is centred on: the middle of
+        // that set. The touch node is the support node nearest to it.
+        let size_scale = {
+            let (mut lo, mut hi) = ([f64::MAX; 2], [f64::MIN; 2]);
+            for p in &mesh.nodes {
+                for d in 0..2 {
+                    lo[d] = lo[d].min(p[d]);
+                    hi[d] = hi[d].max(p[d]);
+                }
+            }
+            (hi[0] - lo[0]).hypot(hi[1] - lo[1])
+        };
+        let support_set = |n: V2| -> (usize, V2, f64) {
+            let hmin = boundary
+                .iter()
+                .map(|b| n.dot(&pos(b.node)))
+                .fold(f64::INFINITY, f64::min);
+            let set: Vec<usize> = boundary
                 .iter()
                 .map(|b| b.node)
-                .min_by(|&a, &b| n.dot(&pos(a)).total_cmp(&n.dot(&pos(b))))
-                .expect("boundary is not empty")
+                .filter(|&a| n.dot(&pos(a)) <= hmin + 1e-9 * size_scale)
+                .collect();
+            let t = V2::new(-n[1], n[0]);
+            let (tlo, thi) = set.iter().fold((f64::MAX, f64::MIN), |(l, h), &a| {
+                let v = t.dot(&pos(a));
+                (l.min(v), h.max(v))
+            });
+            let centre = n * hmin + t * (0.5 * (tlo + thi));
+            let touch = *set
+                .iter()
+                .min_by(|&&a, &&b| {
+                    (pos(a) - centre)
+                        .norm()
+                        .total_cmp(&(pos(b) - centre).norm())
+                })
+                .expect("the support set is not empty");
+            (touch, centre, thi - tlo)
         };
+        let support = |n: V2| support_set(n).0;
         let normals: [V2; 2] = match &settings.contacts {
             None => {
                 let a = settings.axis.to_radians();
@@ -483,13 +516,16 @@ impl Squeeze2dSetup {
             });
             hi - lo
         };
+        // A flat finger shorter than a flat side it rests on would pass between the side's
+        // nodes (node-to-surface contact): the default covers the side with a margin.
+        let side = support_set(normals[0]).2.max(support_set(normals[1]).2);
         let size = settings.finger_size.unwrap_or(match settings.finger {
-            FingerKind::Flat => 0.6 * 0.5 * across,
+            FingerKind::Flat => (0.6 * 0.5 * across).max(0.6 * side),
             FingerKind::Round => 0.5 * 0.5 * width,
         });
         let fingers: [Obstacle<2>; 2] = std::array::from_fn(|k| {
-            let p = pos(touch[k]);
             let n = normals[k];
+            let p = support_set(n).1;
             let shape = match settings.finger {
                 FingerKind::Flat => Shape::BoundedPlane {
                     point: p,

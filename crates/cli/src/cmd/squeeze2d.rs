@@ -226,7 +226,7 @@ pub fn run(a: Args, ctx: &Ctx) -> anyhow::Result<ExitCode> {
         softgrasp::report::Envelope::new("squeeze2d", &settings, &res).with_timing("time_s", secs);
     write_json(a.json.as_deref(), env)?;
     if res.run.status.completed() && !res.run.held {
-        ctx.say("FAIL: the squeeze completed but a finger no longer presses on the object (it turned out of the grip)");
+        ctx.say("FAIL: the squeeze completed but a finger does not press on the object at the end (it never touched it — a flat finger shorter than the side it faces passes between the side's nodes — or the object turned out of the grip)");
     }
     Ok(if res.run.status.completed() && res.run.held {
         ExitCode::SUCCESS
