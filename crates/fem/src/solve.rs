@@ -239,6 +239,55 @@ impl FixedDofs {
     }
 }
 
+/// Checks a full load vector: `n` entries, all finite (shared by the direct and the iterative
+/// reduced systems).
+pub(crate) fn check_load(f: &[f64], n: usize) -> Result<(), FemError> {
+    if f.len() != n {
+        return Err(FemError::InvalidInput {
+            reason: format!("load vector has {} entries, expected {n}", f.len()),
+        });
+    }
+    if let Some(i) = f.iter().position(|v| !v.is_finite()) {
+        return Err(FemError::InvalidInput {
+            reason: format!("load vector entry {i} is {}", f[i]),
+        });
+    }
+    Ok(())
+}
+
+/// Checks that `K` is square and sized for `fixed`, and that something is fixed (shared by the
+/// direct and the iterative reduced systems).
+pub(crate) fn check_system(
+    k: &SparseColMat<usize, f64>,
+    fixed: &FixedDofs,
+) -> Result<(), FemError> {
+    let n = k.nrows();
+    if k.ncols() != n || fixed.num_dofs() != n {
+        return Err(FemError::InvalidInput {
+            reason: format!(
+                "stiffness matrix is {}×{} but the constraints are for {} dofs",
+                k.nrows(),
+                k.ncols(),
+                fixed.num_dofs()
+            ),
+        });
+    }
+    if fixed.num_fixed() == 0 {
+        let (what, nodes) = if fixed.dim == 3 {
+            ("6", "three")
+        } else {
+            ("3", "two")
+        };
+        return Err(FemError::Singular {
+            reason: format!(
+                "nothing is fixed, so all {what} rigid motions are free: fix at least {nodes} \
+                 non-collinear nodes (e.g. the nodes on the base)"
+            ),
+        });
+    }
+    Ok(())
+}
+
 /// The constrained stiffness system `K_ff u_f = f_f − K_fc u_c` with a reusable sparse Cholesky
 /// factorization.
 ///
@@ -298,27 +347,8 @@ impl ReducedSystem {
     /// fixed, the constraints leave a rigid motion free, a dof has no stiffness, or `K_ff` is
     /// otherwise numerically singular — the reason says what is probably missing.
     pub fn new(k: &SparseColMat<usize, f64>, fixed: &FixedDofs) -> Result<Self, FemError> {
+        check_system(k, fixed)?;
         let n = k.nrows();
-        if k.ncols() != n || fixed.num_dofs() != n {
-            return Err(FemError::InvalidInput {
-                reason: format!(
-                    "stiffness matrix is {}×{} but the constraints are for {} dofs",
-                    k.nrows(),
-                    k.ncols(),
-                    fixed.num_dofs()
-                ),
-            });
-        }
-        if fixed.num_fixed() == 0 {
-            let what = if fixed.dim == 3 { "6" } else { "3" };
-            return Err(FemError::Singular {
-                reason: format!(
-                    "nothing is fixed, so all {what} rigid motions are free: fix at least {} \
-                     non-collinear nodes (e.g. the nodes on the base)",
-                    if fixed.dim == 3 { "three" } else { "two" }
-                ),
-            });
-        }
         let free: Vec<usize> = (0..n).filter(|&d| !fixed.is_fixed(d)).collect();
         let constrained = fixed.fixed_dofs();
         let mut to_free = vec![usize::MAX; n];
@@ -623,16 +653,7 @@ impl ReducedSystem {
     /// the prescribed dofs set to their values. The entries of `f` at prescribed dofs are
     /// ignored (they only enter [`ReducedSystem::reactions`]).
     pub fn solve(&self, f: &[f64]) -> Result<Vec<f64>, FemError> {
-        if f.len() != self.n {
-            return Err(FemError::InvalidInput {
-                reason: format!("load vector has {} entries, expected {}", f.len(), self.n),
-            });
-        }
-        if let Some(i) = f.iter().position(|v| !v.is_finite()) {
-            return Err(FemError::InvalidInput {
-                reason: format!("load vector entry {i} is {}", f[i]),
-            });
-        }
+        check_load(f, self.n)?;
         let mut u = vec![0.0; self.n];
         // K_fc u_c, accumulated over the prescribed columns in order.
         let mut kfc_uc = vec![0.0; self.n];

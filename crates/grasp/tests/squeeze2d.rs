@@ -284,7 +284,7 @@ fn the_stable_squeeze_stores_the_most_energy_among_squeezes_of_its_magnitude() {
         assert!(run.last().strain_energy <= u_star * (1.0 + 1e-12));
     }
     assert!(compared >= 10, "only {compared} random squeezes completed");
-    assert!(broke <= 2, "{broke} random squeezes broke down");
+    assert_eq!(broke, 0, "{broke} random squeezes broke down");
     eprintln!("compared {compared}, breakdowns {broke}");
     // Stable and pure squeezes differ on this object.
     let pure = squeeze2d::pure_squeeze(&su, su.squeeze).unwrap().0;

@@ -28,7 +28,7 @@ pub struct Args {
     /// 2D mesh file (.msh, .vtk, .vtu, .mesh; triangles in a plane z = const), in metres.
     #[arg(long, short = 'm')]
     pub mesh: Option<PathBuf>,
-    /// Edge length of a generated mesh, m [radius / 8 for the disc].
+    /// Edge length of a generated mesh, m [half the mesher's default: radius / 16 for the disc].
     #[arg(long, allow_negative_numbers = true)]
     pub edge: Option<f64>,
     /// Young's modulus E, Pa [1e5].

@@ -464,28 +464,9 @@ impl IterativeSystem {
         settings: &CgSettings,
     ) -> Result<Self, FemError> {
         settings.validate()?;
+        crate::solve::check_system(k, fixed)?;
         let n = k.nrows();
         let dim = fixed.dim();
-        if k.ncols() != n || fixed.num_dofs() != n {
-            return Err(FemError::InvalidInput {
-                reason: format!(
-                    "stiffness matrix is {}×{} but the constraints are for {} dofs",
-                    k.nrows(),
-                    k.ncols(),
-                    fixed.num_dofs()
-                ),
-            });
-        }
-        if fixed.num_fixed() == 0 {
-            return Err(FemError::Singular {
-                reason: format!(
-                    "nothing is fixed, so all {} rigid motions are free: fix at least {} \
-                     non-collinear nodes (e.g. the nodes on the base)",
-                    if dim == 3 { 6 } else { 3 },
-                    if dim == 3 { "three" } else { "two" }
-                ),
-            });
-        }
         let free_motions = fixed.free_rigid_motions();
         if !free_motions.is_empty() {
             return Err(FemError::Singular {
@@ -649,16 +630,7 @@ impl IterativeSystem {
     /// Errors: a wrong length or non-finite load ([`FemError::InvalidInput`]);
     /// [`FemError::NotConverged`].
     pub fn solve(&self, f: &[f64]) -> Result<(Vec<f64>, CgInfo), FemError> {
-        if f.len() != self.n {
-            return Err(FemError::InvalidInput {
-                reason: format!("load vector has {} entries, expected {}", f.len(), self.n),
-            });
-        }
-        if let Some(i) = f.iter().position(|v| !v.is_finite()) {
-            return Err(FemError::InvalidInput {
-                reason: format!("load vector entry {i} is {}", f[i]),
-            });
-        }
+        crate::solve::check_load(f, self.n)?;
         let mut u = vec![0.0; self.n];
         let mut kfc_uc = vec![0.0; self.n];
         for (jc, &c) in self.constrained.iter().enumerate() {
