@@ -1111,6 +1111,31 @@ fn attempt(
     });
     let finish =
         |mut result: PickupResult, run: &Run<3>, labels: &[String], reason: Option<FailReason>| {
+            // A run whose states break the SPEC §7 invariants (the stages' or the lift
+            // tests') is a numerical failure whatever its stages reported: never a lift, a
+            // slip or a limit.
+            let broken = run
+                .worst
+                .within_spec()
+                .err()
+                .map(|e| ("the run", e))
+                .or_else(|| {
+                    result
+                        .lift_test_invariants
+                        .within_spec()
+                        .err()
+                        .map(|e| ("a lift test", e))
+                });
+            let reason = match (reason, broken) {
+                (r @ Some(FailReason::SolverBreakdown { .. }), _) => r,
+                (_, Some((what, e))) => Some(FailReason::SolverBreakdown {
+                    stage: format!("invariant check of {what}: {e}"),
+                    status: Status::CorrectorFailed {
+                        param: run.st.param,
+                    },
+                }),
+                (r, None) => r,
+            };
             result.success = reason.is_none();
             result.reason = reason;
             result.events = run
