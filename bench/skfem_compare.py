@@ -10,12 +10,17 @@ Timed:
   softgrasp   `softgrasp static --mesh FILE --json OUT` -> results' timing.solve_s: assembly,
               constraint removal, ordering + Cholesky, solve, post-processing (stress, reactions,
               energy); mesh reading is excluded.
-  scikit-fem  asm(linear_elasticity) + asm(gravity) + condense + solve (scipy's default direct
-              solver); mesh and basis construction excluded.
+  scikit-fem  asm(linear_elasticity) + asm(gravity) + condense + solve: scipy's default direct
+              solver, and (--pcg) conjugate gradients preconditioned by the diagonal (Jacobi; what
+              skfem's solver_iter_pcg + build_pc_diag do) to a relative residual 1e-10, the path
+              a scikit-fem user picks at this size; mesh and basis construction excluded. Run
+              with OPENBLAS_NUM_THREADS=1 (the script sets it) so that neither side gets more
+              cores than the other's default.
+  softgrasp --solver direct|cg (issue #13) is timed for each.
 Both max |u| are printed: same discretization (P1, lumped = consistent gravity for P1), so they
 must agree to solver precision.
 
-Usage: python3 bench/skfem_compare.py [--softgrasp PATH] [--sizes 10,20]
+Usage: python3 bench/skfem_compare.py [--softgrasp PATH] [--sizes 10,20] [--pcg] [--no-direct]
 Creates bench/.venv and installs scikit-fem + scipy there on first use.
 """
 import argparse
@@ -83,8 +88,9 @@ def write_msh(path, pts, tets):
         f.write("$EndElements\n")
 
 
-def run_skfem(pts, tets, E, nu, rho, g):
+def run_skfem(pts, tets, E, nu, rho, g, method="direct"):
     import numpy as np
+    import scipy.sparse.linalg as spla
     from skfem import Basis, ElementTetP1, ElementVector, LinearForm, MeshTet, asm, condense, solve
     from skfem.models.elasticity import lame_parameters, linear_elasticity
 
@@ -99,7 +105,20 @@ def run_skfem(pts, tets, E, nu, rho, g):
     K = asm(linear_elasticity(*lame_parameters(E, nu)), basis)
     f = asm(weight, basis)
     fixed = basis.get_dofs(lambda x: x[2] < 1e-9)
-    u = solve(*condense(K, f, D=fixed))
+    if method == "direct":
+        u = solve(*condense(K, f, D=fixed))
+    else:
+        A, b, x, I = condense(K, f, D=fixed)
+        d = A.diagonal()
+        M = spla.LinearOperator(A.shape, matvec=lambda r: r / d)
+        try:
+            xi, info = spla.cg(A, b, rtol=1e-10, M=M, maxiter=20000)
+        except TypeError:  # scipy < 1.12
+            xi, info = spla.cg(A, b, tol=1e-10, M=M, maxiter=20000)
+        if info != 0:
+            raise RuntimeError(f"scipy cg did not converge (info {info})")
+        u = x.copy()
+        u[I] = xi
     dt = time.perf_counter() - t0
     un = u[basis.nodal_dofs]  # 3 x N
     return dt, float(np.sqrt((un**2).sum(axis=0)).max())
@@ -109,6 +128,8 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--softgrasp", default=os.path.join(HERE, "..", "target", "release", "softgrasp"))
     ap.add_argument("--sizes", default="10,20", help="n for n x n x 2n cells (6 tets each)")
+    ap.add_argument("--pcg", action="store_true", help="also time softgrasp --solver cg and scipy's Jacobi-PCG")
+    ap.add_argument("--no-direct", action="store_true", help="skip both direct solvers")
     args = ap.parse_args()
     E, nu, rho, g = 1.0e6, 0.3, 1000.0, 9.8
     import platform
@@ -117,8 +138,10 @@ def main():
     import skfem
 
     print(f"scikit-fem {skfem.__version__}, scipy {scipy.__version__}, python {platform.python_version()}; "
-          f"softgrasp {args.softgrasp}; load average {os.getloadavg()[0]:.1f}")
-    print(f"{'tets':>8} {'dofs':>7} {'softgrasp':>10} {'scikit-fem':>11} {'ratio':>7} "
+          f"softgrasp {args.softgrasp}; OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}; "
+          f"load average {os.getloadavg()[0]:.1f}")
+    methods = ([] if args.no_direct else [("direct", "direct")]) + ([("cg", "pcg-jacobi")] if args.pcg else [])
+    print(f"{'tets':>8} {'dofs':>7} {'softgrasp':>18} {'scikit-fem':>20} {'ratio':>7} "
           f"{'max|u| softgrasp':>17} {'max|u| skfem':>13} {'rel.diff':>9}")
     with tempfile.TemporaryDirectory() as tmp:
         for n in [int(s) for s in args.sizes.split(",")]:
@@ -126,18 +149,20 @@ def main():
             msh = os.path.join(tmp, f"column_{n}.msh")
             write_msh(msh, pts, tets)
             out = os.path.join(tmp, "r.json")
-            subprocess.check_call([args.softgrasp, "--quiet", "static", "--mesh", msh, "--young", str(E),
-                                   "--poisson", str(nu), "--density", str(rho), "--g", str(g),
-                                   "--fix", "z<1e-9", "--json", out])
-            with open(out) as fh:
-                r = json.load(fh)
-            t_sg = r["timing"]["solve_s"]
-            u_sg = r["results"]["max_displacement"]
-            t_sk, u_sk = run_skfem(pts, tets, E, nu, rho, g)
-            print(f"{len(tets):>8} {3 * len(pts):>7} {t_sg:>9.3f}s {t_sk:>10.3f}s {t_sk / t_sg:>6.1f}x "
-                  f"{u_sg:>17.10e} {u_sk:>13.6e} {abs(u_sg - u_sk) / u_sk:>9.1e}", flush=True)
+            for sg_method, sk_method in methods:
+                subprocess.check_call([args.softgrasp, "--quiet", "static", "--mesh", msh, "--young", str(E),
+                                       "--poisson", str(nu), "--density", str(rho), "--g", str(g),
+                                       "--fix", "z<1e-9", "--solver", sg_method, "--json", out])
+                with open(out) as fh:
+                    r = json.load(fh)
+                t_sg = r["timing"]["solve_s"]
+                u_sg = r["results"]["max_displacement"]
+                t_sk, u_sk = run_skfem(pts, tets, E, nu, rho, g, sk_method)
+                print(f"{len(tets):>8} {3 * len(pts):>7} {t_sg:>8.3f}s {sg_method:>8} {t_sk:>9.3f}s {sk_method:>10} "
+                      f"{t_sk / t_sg:>6.1f}x {u_sg:>17.10e} {u_sk:>13.6e} {abs(u_sg - u_sk) / u_sk:>9.1e}", flush=True)
 
 
 if __name__ == "__main__":
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     ensure_venv()
     main()
