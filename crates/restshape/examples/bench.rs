@@ -1,6 +1,7 @@
 //! Benchmark: Newton against the fixed point (r = 1 and r = r*) on the gelatin frustum
 //! (~5k tets), ~100k tets and, with SOFTGRASP_BENCH_1M=1, ~1M tets. Each case: iterations and
-//! wall time, and the ratios against Newton measured in the same run. See
+//! wall time, and the ratios against Newton measured in the same run; Newton and the fixed point
+//! again with every solve with K(P) by CG + multigrid (`linear_solver = cg`). See
 //! docs/benchmarks/restshape.md.
 //!
 //! cargo run --release -p softgrasp-restshape --example bench [-- NODES...]
@@ -85,6 +86,24 @@ fn main() {
             )
             .expect("fp")
         });
+        // The same two solvers with every solve with K(P) by CG + multigrid (issue #13).
+        let cg = RestShapeSettings {
+            linear_solver: softgrasp_fem::iterative::LinearSolver::Cg,
+            ..base.clone()
+        };
+        let (ntc, ntc_w, ntc_c) = timed(|| recover(&mesh, &mat, &bottom, &cg).expect("newton cg"));
+        let (fpc, fpc_w, fpc_c) = timed(|| {
+            recover(
+                &mesh,
+                &mat,
+                &bottom,
+                &RestShapeSettings {
+                    solver: SolverKind::FixedPoint,
+                    ..cg.clone()
+                },
+            )
+            .expect("fp cg")
+        });
         let free = 3 * (mesh.nodes.len() - bottom.len());
         let row = |name: &str, r: &softgrasp_restshape::RestShapeResult, w: f64, c: f64| {
             println!(
@@ -103,6 +122,8 @@ fn main() {
         };
         row("newton", &nt, nt_w, nt_c);
         row("fixed point r = 1", &fp1, fp1_w, fp1_c);
+        row("newton, CG + AMG solves", &ntc, ntc_w, ntc_c);
+        row("fixed point r = 1, CG + AMG solves", &fpc, fpc_w, fpc_c);
         row(
             &format!(
                 "fixed point r* = {r_star:.4} (incl. analysis, wall {:.3} s)",

@@ -188,7 +188,7 @@ struct Operator<'a> {
 
 impl Operator<'_> {
     /// s J_β v = K⁻¹ H v.
-    fn apply(&self, v: &[f64]) -> Vec<f64> {
+    fn apply(&self, v: &[f64]) -> Result<Vec<f64>, RestShapeError> {
         self.chol.solve(&self.sys.matvec(&self.h, v))
     }
 }
@@ -213,7 +213,7 @@ pub(crate) fn analyze(
         reason: "analysis: K not positive definite".into(),
     })?;
     let g = sys.restrict(&sys.load_vector(&x));
-    let beta = chol.solve(&g);
+    let beta = chol.solve(&g)?;
     let h = sys
         .assemble_h(&x, &sys.extend(&beta))
         .map_err(|i| RestShapeError::Singular {
@@ -224,7 +224,7 @@ pub(crate) fn analyze(
     let s = material.density / material.youngs_modulus;
 
     let dense = if n <= settings.dense_eigen_limit.max(settings.norm_bound_limit) {
-        Some(dense_matrix(&op, n))
+        Some(dense_matrix(&op, n)?)
     } else {
         None
     };
@@ -322,7 +322,7 @@ fn optimize_r(eig: &[(f64, f64)]) -> (f64, f64) {
 }
 
 /// s J_β as a dense column-major n×n matrix (n solves, in blocks).
-fn dense_matrix(op: &Operator, n: usize) -> Vec<f64> {
+fn dense_matrix(op: &Operator, n: usize) -> Result<Vec<f64>, RestShapeError> {
     let mut a = vec![0.0; n * n];
     const BLOCK: usize = 256;
     for j0 in (0..n).step_by(BLOCK) {
@@ -331,9 +331,9 @@ fn dense_matrix(op: &Operator, n: usize) -> Vec<f64> {
         for (k, col) in block.chunks_exact_mut(n).enumerate() {
             op.sys.column(&op.h, j0 + k, col);
         }
-        op.chol.solve_block(block, n, m);
+        op.chol.solve_block(block, n, m)?;
     }
-    a
+    Ok(a)
 }
 
 fn norm_bound(a: &[f64], n: usize, s: f64, one_norm: bool) -> NormBound {
@@ -393,7 +393,7 @@ fn arnoldi(op: &Operator, n: usize, m: usize) -> Result<Vec<(f64, f64)>, RestSha
     let mut hess = vec![0.0; (m + 1) * m]; // column-major (m+1)×m
     let mut k = m;
     for j in 0..m {
-        let mut w = op.apply(&basis[j]);
+        let mut w = op.apply(&basis[j])?;
         for _pass in 0..2 {
             for (i, q) in basis.iter().enumerate() {
                 let c: f64 = w.iter().zip(q).map(|(a, b)| a * b).sum();

@@ -19,7 +19,14 @@ pub fn solve_gravity(
         GravityLoad::Observed => observed,
         GravityLoad::Reference => rest,
     };
-    displacement_under_gravity(rest, load_mesh, material, fixed_nodes, settings.gravity)
+    displacement_under_gravity_with(
+        rest,
+        load_mesh,
+        material,
+        fixed_nodes,
+        settings.gravity,
+        settings.linear_solver,
+    )
 }
 
 /// Displacements u (per node, m) of `rest` under gravity `g` (m/s²) with `fixed_nodes` held:
@@ -32,12 +39,42 @@ pub fn displacement_under_gravity(
     fixed_nodes: &[usize],
     g: [f64; 3],
 ) -> Result<Vec<[f64; 3]>, RestShapeError> {
+    displacement_under_gravity_with(
+        rest,
+        load_mesh,
+        material,
+        fixed_nodes,
+        g,
+        softgrasp_fem::iterative::LinearSolver::Direct,
+    )
+}
+
+/// [`displacement_under_gravity`] with the FEM layer's linear solver chosen (`Auto` picks by
+/// the number of free dofs).
+pub fn displacement_under_gravity_with(
+    rest: &TetMesh,
+    load_mesh: &TetMesh,
+    material: &Material,
+    fixed_nodes: &[usize],
+    g: [f64; 3],
+    method: softgrasp_fem::iterative::LinearSolver,
+) -> Result<Vec<[f64; 3]>, RestShapeError> {
+    use softgrasp_fem::iterative::{
+        CgSettings, IterativeSystem, LinearSolverSettings, SolveMethod,
+    };
     use softgrasp_fem::solve::{FixedDofs, ReducedSystem};
     let k = softgrasp_fem::assembly::assemble_stiffness(rest, material)?;
     let g = softgrasp_fem::gravity::lumped_gravity(load_mesh, material.density, g);
     let mut fixed = FixedDofs::for_mesh(rest);
     fixed.fix_nodes(fixed_nodes)?;
-    let sys = ReducedSystem::new(&k, &fixed)?;
-    let u = sys.solve(&g)?;
+    let free = fixed.num_dofs() - fixed.num_fixed();
+    let u = match LinearSolverSettings::with_method(method).resolve(free) {
+        SolveMethod::Direct => ReducedSystem::new(&k, &fixed)?.solve(&g)?,
+        SolveMethod::Cg => {
+            IterativeSystem::new(&k, &fixed, &CgSettings::default())?
+                .solve(&g)?
+                .0
+        }
+    };
     Ok(u.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect())
 }

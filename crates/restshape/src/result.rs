@@ -112,6 +112,8 @@ pub struct RestShapeResult {
     pub verification: Option<ForwardCheck>,
     /// The §3.5 convergence analysis, when requested.
     pub analysis: Option<AnalysisReport>,
+    /// The linear solver that ran for the solves with K(P): `direct` or `cg`.
+    pub linear_solver: softgrasp_fem::iterative::LinearSolver,
     /// Timings.
     #[serde(skip)]
     pub timings: Timings,

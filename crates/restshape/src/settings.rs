@@ -88,6 +88,12 @@ pub struct RestShapeSettings {
     pub norm_bound_limit: usize,
     /// Analysis: Krylov dimension of the Arnoldi eigenvalue estimate (default: 40).
     pub arnoldi_steps: usize,
+    /// Linear solver for every solve with K(P): the fixed point's, the preconditioner of the
+    /// Newton's GMRES, the in-loop and the forward checks, the analysis (default: direct —
+    /// sparse Cholesky; `cg`: conjugate gradients with the smoothed-aggregation multigrid of
+    /// `softgrasp_fem::iterative`, to a relative residual 1e-10; `auto`: cg from 50 000 free
+    /// dofs).
+    pub linear_solver: softgrasp_fem::iterative::LinearSolver,
 }
 
 impl Default for RestShapeSettings {
@@ -110,6 +116,7 @@ impl Default for RestShapeSettings {
             dense_eigen_limit: 600,
             norm_bound_limit: 4000,
             arnoldi_steps: 40,
+            linear_solver: softgrasp_fem::iterative::LinearSolver::Direct,
         }
     }
 }

@@ -119,7 +119,13 @@ pub fn recover(
 ) -> Result<RestShapeResult, RestShapeError> {
     let t0 = Instant::now();
     let fixed = check_inputs(observed, material, fixed_nodes, settings)?;
-    let sys = System::new(observed, material, &fixed, settings.gravity, settings.load)?;
+    let mut sys = System::new(observed, material, &fixed, settings.gravity, settings.load)?;
+    let method =
+        softgrasp_fem::iterative::LinearSolverSettings::with_method(settings.linear_solver)
+            .resolve(sys.ndof());
+    if method == softgrasp_fem::iterative::SolveMethod::Cg {
+        sys.use_cg(&fixed)?;
+    }
     // K on the observed shape must be positive definite (every part tied to the fixed nodes).
     let k0 = sys
         .assemble_k(&observed.nodes)
@@ -219,6 +225,11 @@ pub fn recover(
         history: run.history,
         verification,
         analysis,
+        linear_solver: if sys.uses_cg() {
+            softgrasp_fem::iterative::LinearSolver::Cg
+        } else {
+            softgrasp_fem::iterative::LinearSolver::Direct
+        },
         timings,
     })
 }
@@ -267,7 +278,7 @@ pub(crate) fn fixed_point(
     let k = sys.assemble_k(&x).expect("checked");
     let mut chol = sys.cholesky(&k)?.expect("checked");
     let mut g = sys.restrict(&sys.load_vector(&x));
-    let mut beta = chol.solve(&g);
+    let mut beta = chol.solve(&g)?;
     let mut history = Vec::new();
     let mut stop_rule = None;
     let mut min_step = f64::INFINITY;
@@ -310,7 +321,7 @@ pub(crate) fn fixed_point(
         };
         let jac = if settings.jacobian_estimate && step_norm > 0.0 {
             let rhs: Vec<f64> = g_new.iter().zip(&kb).map(|(a, b)| a - b).collect();
-            let d = chol.solve(&rhs);
+            let d = chol.solve(&rhs)?;
             let v: Vec<f64> = step
                 .iter()
                 .zip(&d)
@@ -328,7 +339,7 @@ pub(crate) fn fixed_point(
             }
         };
         g = g_new;
-        beta = chol.solve(&g);
+        beta = chol.solve(&g)?;
         history.push(IterationRecord {
             iteration: it,
             delta_norm,
@@ -512,7 +523,7 @@ fn forward_rel(sys: &System, x: &[[f64; 3]], delta: &[f64]) -> Result<f64, RestS
         return Ok(f64::INFINITY);
     };
     let g = sys.restrict(&sys.load_vector(x));
-    let u = ch.solve(&g);
+    let u = ch.solve(&g)?;
     let e: Vec<f64> = u.iter().zip(delta).map(|(a, b)| a - b).collect();
     Ok(rel(norm(&e), norm(delta)))
 }

@@ -46,6 +46,16 @@ pub(crate) struct System<'a> {
     g_observed: Vec<f64>,
     sym_llt: Option<SymbolicLlt<usize>>,
     sym_lu: std::sync::OnceLock<SymbolicLu<usize>>,
+    /// Set: solves with K go through CG + AMG (node blocks, rigid-body near-null space).
+    cg: Option<CgContext>,
+}
+
+/// What the multigrid needs besides K: 3×3 node blocks and the rigid-body modes at the free
+/// dofs (on the observed shape: a preconditioner's near-null space need not move with P).
+struct CgContext {
+    blocks: Vec<usize>,
+    nullspace: Vec<f64>,
+    modes: usize,
 }
 
 impl<'a> System<'a> {
@@ -134,6 +144,7 @@ impl<'a> System<'a> {
             g_observed: Vec::new(),
             sym_llt: None,
             sym_lu: std::sync::OnceLock::new(),
+            cg: None,
         };
         sys.g_observed = sys.lumped_gravity(&mesh.nodes);
         if nf > 0 {
@@ -468,11 +479,60 @@ impl<'a> System<'a> {
         }
     }
 
-    /// Numeric Cholesky of K (symbolic analysis reused). `None` when K is not positive definite.
+    /// Whether solves with K go through CG + AMG.
+    pub fn uses_cg(&self) -> bool {
+        self.cg.is_some()
+    }
+
+    /// Routes every later solve with K through CG + AMG (`fixed_nodes` as given to `new`).
+    pub fn use_cg(&mut self, fixed_nodes: &[usize]) -> Result<(), RestShapeError> {
+        let mut fixed = softgrasp_fem::solve::FixedDofs::for_mesh(self.mesh);
+        fixed.fix_nodes(fixed_nodes)?;
+        let free: Vec<usize> = (0..3 * self.mesh.nodes.len())
+            .filter(|&d| !fixed.is_fixed(d))
+            .collect();
+        let (modes, nullspace) = softgrasp_fem::iterative::rigid_modes(&fixed, &free);
+        let blocks = (0..=self.n_free_nodes).map(|b| 3 * b).collect();
+        self.cg = Some(CgContext {
+            blocks,
+            nullspace,
+            modes,
+        });
+        Ok(())
+    }
+
+    /// Numeric Cholesky of K (symbolic analysis reused), or with [`Self::use_cg`] the
+    /// multigrid hierarchy of K for CG. `None` when K is not positive definite (for CG: when
+    /// the hierarchy finds it singular).
     pub fn cholesky(&self, k_values: &[f64]) -> Result<Option<Chol>, RestShapeError> {
+        if let Some(cg) = &self.cg {
+            use softgrasp_fem::iterative::amg::{AmgHierarchy, AmgSettings};
+            use softgrasp_fem::iterative::csr::CsrMatrix;
+            let n = self.ndof();
+            // The pattern is symmetric with both triangles stored: its columns are its rows.
+            let a = CsrMatrix::new(
+                n,
+                n,
+                self.col_ptr.clone(),
+                self.row_idx.clone(),
+                k_values.to_vec(),
+            )
+            .map_err(|reason| RestShapeError::Factorization { reason })?;
+            return match AmgHierarchy::new(
+                a.clone(),
+                cg.blocks.clone(),
+                cg.nullspace.clone(),
+                cg.modes,
+                &AmgSettings::default(),
+            ) {
+                Ok(amg) => Ok(Some(Chol::Cg(Box::new(CgK { a, amg })))),
+                Err(softgrasp_fem::FemError::Singular { .. }) => Ok(None),
+                Err(e) => Err(e.into()),
+            };
+        }
         let sym = self.sym_llt.clone().ok_or(RestShapeError::AllFixed)?;
         match Llt::try_new_with_symbolic(sym, self.mat(k_values), Side::Lower) {
-            Ok(l) => Ok(Some(Chol(l))),
+            Ok(l) => Ok(Some(Chol::Direct(l))),
             Err(faer::sparse::linalg::LltError::Numeric(_)) => Ok(None),
             Err(e) => Err(RestShapeError::Factorization {
                 reason: format!("{e:?}"),
@@ -501,22 +561,64 @@ impl<'a> System<'a> {
     }
 }
 
-/// A numeric sparse Cholesky factor of the reduced K.
-pub(crate) struct Chol(Llt<usize, f64>);
+/// A solver for the reduced K: its sparse Cholesky factor, or CG with a multigrid.
+pub(crate) enum Chol {
+    /// Sparse Cholesky.
+    Direct(Llt<usize, f64>),
+    /// CG preconditioned by smoothed-aggregation AMG, to a relative residual 1e-10.
+    Cg(Box<CgK>),
+}
+
+/// K and its multigrid hierarchy.
+pub(crate) struct CgK {
+    a: softgrasp_fem::iterative::csr::CsrMatrix,
+    amg: softgrasp_fem::iterative::amg::AmgHierarchy,
+}
 
 impl Chol {
-    pub fn solve(&self, rhs: &[f64]) -> Vec<f64> {
-        let mut x = rhs.to_vec();
-        let n = x.len();
-        self.0
-            .solve_in_place(MatMut::from_column_major_slice_mut(&mut x, n, 1));
-        x
+    /// `K⁻¹ rhs`. CG that does not converge is an error naming the residual.
+    pub fn solve(&self, rhs: &[f64]) -> Result<Vec<f64>, RestShapeError> {
+        match self {
+            Chol::Direct(l) => {
+                let mut x = rhs.to_vec();
+                let n = x.len();
+                l.solve_in_place(MatMut::from_column_major_slice_mut(&mut x, n, 1));
+                Ok(x)
+            }
+            Chol::Cg(c) => {
+                let mut x = vec![0.0; rhs.len()];
+                softgrasp_fem::iterative::pcg(
+                    &c.a,
+                    rhs,
+                    &mut x,
+                    |r, z| match c.amg.apply(r) {
+                        Ok(v) => z.copy_from_slice(&v),
+                        // A NaN makes the CG stop with a breakdown, reported as such.
+                        Err(_) => z.fill(f64::NAN),
+                    },
+                    1e-10,
+                    2000,
+                )?;
+                Ok(x)
+            }
+        }
     }
 
     /// Solves in place for the columns of a column-major n×m block.
-    pub fn solve_block(&self, block: &mut [f64], n: usize, m: usize) {
-        self.0
-            .solve_in_place(MatMut::from_column_major_slice_mut(block, n, m));
+    pub fn solve_block(&self, block: &mut [f64], n: usize, m: usize) -> Result<(), RestShapeError> {
+        match self {
+            Chol::Direct(l) => {
+                l.solve_in_place(MatMut::from_column_major_slice_mut(block, n, m));
+                Ok(())
+            }
+            Chol::Cg(_) => {
+                for col in block.chunks_exact_mut(n).take(m) {
+                    let x = self.solve(col)?;
+                    col.copy_from_slice(&x);
+                }
+                Ok(())
+            }
+        }
     }
 }
 
@@ -550,7 +652,7 @@ pub(crate) fn gmres(
     max_iter: usize,
 ) -> Option<(Vec<f64>, usize)> {
     let n = b.len();
-    let pb = prec.solve(b);
+    let pb = prec.solve(b).ok()?;
     let bnorm = norm(&pb);
     let mut x = vec![0.0; n];
     if bnorm == 0.0 {
@@ -561,7 +663,7 @@ pub(crate) fn gmres(
         // r = K⁻¹(b − J x)
         let jx = apply_j(&x);
         let res: Vec<f64> = b.iter().zip(&jx).map(|(a, c)| a - c).collect();
-        let r = prec.solve(&res);
+        let r = prec.solve(&res).ok()?;
         let beta = norm(&r);
         if beta <= rtol * bnorm {
             return Some((x, total));
@@ -575,7 +677,7 @@ pub(crate) fn gmres(
         let mut k_used = 0;
         for k in 0..m {
             let w0 = apply_j(&v[k]);
-            let mut w = prec.solve(&w0);
+            let mut w = prec.solve(&w0).ok()?;
             for (i, vi) in v.iter().enumerate() {
                 let hik: f64 = w.iter().zip(vi).map(|(a, c)| a * c).sum();
                 h[i][k] = hik;
@@ -623,5 +725,5 @@ pub(crate) fn gmres(
     }
     let jx = apply_j(&x);
     let res: Vec<f64> = b.iter().zip(&jx).map(|(a, c)| a - c).collect();
-    (norm(&prec.solve(&res)) <= rtol * bnorm).then_some((x, total))
+    (norm(&prec.solve(&res).ok()?) <= rtol * bnorm).then_some((x, total))
 }

@@ -566,3 +566,61 @@ fn arnoldi_extremes_agree_with_dense_eigenvalues() {
         (d.lambda_min - a.lambda_min).abs() <= 1e-3 * d.lambda_max.abs().max(d.lambda_min.abs())
     );
 }
+
+/// The CG path (`linear_solver = cg`: every solve with K(P) by conjugate gradients with the
+/// smoothed-aggregation multigrid) recovers the same rest shape as the Cholesky path, for the
+/// Newton (GMRES preconditioned by CG solves) and the fixed point, and its forward check
+/// passes.
+#[test]
+fn cg_and_direct_linear_solvers_recover_the_same_rest_shape() {
+    use softgrasp_fem::iterative::LinearSolver;
+    use softgrasp_restshape::SolverKind;
+    let (mesh, fixed) = cg_test_block();
+    for solver in [SolverKind::Newton, SolverKind::FixedPoint] {
+        let run = |ls: LinearSolver| {
+            let s = RestShapeSettings {
+                solver,
+                linear_solver: ls,
+                analysis: false,
+                ..Default::default()
+            };
+            recover(&mesh, &gel(), &fixed, &s).unwrap()
+        };
+        let (d, c) = (run(LinearSolver::Direct), run(LinearSolver::Cg));
+        assert!(d.status.converged() && c.status.converged(), "{solver:?}");
+        assert_eq!(d.linear_solver, LinearSolver::Direct);
+        assert_eq!(c.linear_solver, LinearSolver::Cg);
+        assert!(
+            c.verification.as_ref().unwrap().passed,
+            "{:?}",
+            c.verification
+        );
+        let scale = d
+            .rest_nodes
+            .iter()
+            .zip(&mesh.nodes)
+            .map(|(p, q)| {
+                ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt()
+            })
+            .fold(0.0f64, f64::max);
+        let diff = d
+            .rest_nodes
+            .iter()
+            .zip(&c.rest_nodes)
+            .map(|(p, q)| {
+                ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt()
+            })
+            .fold(0.0f64, f64::max);
+        eprintln!(
+            "{solver:?}: max |P_cg − P_direct| = {diff:e} m against a recovery of {scale:e} m"
+        );
+        assert!(diff <= 1e-6 * scale, "{solver:?}: {diff} vs {scale}");
+    }
+}
+
+/// A gelatin block with enough dofs (about 1.8k free) for the multigrid to coarsen.
+fn cg_test_block() -> (TetMesh, Vec<usize>) {
+    let mesh = block(0.05, 0.04, 0.03, 10, 8, 6);
+    let fixed = bottom(&mesh);
+    (mesh, fixed)
+}

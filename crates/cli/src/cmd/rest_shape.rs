@@ -116,6 +116,11 @@ pub struct Args {
     /// Newton's linear solver: gmres (Cholesky-preconditioned) or lu.
     #[arg(long, value_enum, default_value_t = LinearArg::Gmres)]
     pub newton_linear: LinearArg,
+    /// Every solve with K(P) — the fixed point's, the GMRES preconditioner's, the checks' —
+    /// by `direct` sparse Cholesky, `cg` (conjugate gradients with the smoothed-aggregation
+    /// multigrid, relative residual 1e-10) or `auto` (cg from 50 000 free dofs).
+    #[arg(long, value_name = "direct|cg|auto", default_value = "direct")]
+    pub linear_solver: softgrasp::fem::iterative::LinearSolver,
     /// Gravity-load model: observed (thesis) or reference.
     #[arg(long, value_enum, default_value_t = LoadArg::Observed)]
     pub load: LoadArg,
@@ -245,6 +250,7 @@ fn settings_from(args: &Args) -> anyhow::Result<RestShapeSettings> {
             LinearArg::Gmres => NewtonLinearSolver::Gmres,
             LinearArg::Lu => NewtonLinearSolver::Lu,
         },
+        linear_solver: args.linear_solver,
         ..Default::default()
     };
     s.validate().map_err(|e| anyhow::anyhow!("{e}"))?;
