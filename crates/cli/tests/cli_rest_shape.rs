@@ -306,3 +306,33 @@ fn negative_settings_are_named() {
         assert!(err.contains(needle), "{flag} {value}: {err}");
     }
 }
+
+/// `--linear-solver cg` recovers the same shape as the default Cholesky path and says so in
+/// the JSON.
+#[test]
+fn the_cg_linear_solver_gives_the_direct_shape() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut norms = Vec::new();
+    for ls in ["direct", "cg"] {
+        let j = dir.path().join(format!("{ls}.json"));
+        let o = bin()
+            .args([
+                "rest-shape",
+                "--object",
+                "orange",
+                "--no-analysis",
+                "--linear-solver",
+                ls,
+                "--json",
+            ])
+            .arg(&j)
+            .output()
+            .unwrap();
+        assert_ok(&o);
+        let r = &json(&j)["results"];
+        assert_eq!(r["linear_solver"], ls);
+        assert_eq!(r["status"], "converged");
+        norms.push(f(&r["delta_norm"]));
+    }
+    assert!((norms[0] - norms[1]).abs() <= 1e-8 * norms[0], "{norms:?}");
+}

@@ -181,6 +181,8 @@ struct RunResults<'a> {
     verification: Option<&'a ForwardCheck>,
     history: &'a [IterationRecord],
     analysis: Option<&'a AnalysisReport>,
+    /// The linear solver that ran for the solves with K(P): direct or cg.
+    linear_solver: softgrasp::fem::iterative::LinearSolver,
 }
 
 fn run_results<'a>(label: &str, r: &'a RestShapeResult) -> RunResults<'a> {
@@ -199,6 +201,7 @@ fn run_results<'a>(label: &str, r: &'a RestShapeResult) -> RunResults<'a> {
         verification: r.verification.as_ref(),
         history: &r.history,
         analysis: r.analysis.as_ref(),
+        linear_solver: r.linear_solver,
     }
 }
 
