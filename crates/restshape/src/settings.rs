@@ -88,11 +88,11 @@ pub struct RestShapeSettings {
     pub norm_bound_limit: usize,
     /// Analysis: Krylov dimension of the Arnoldi eigenvalue estimate (default: 40).
     pub arnoldi_steps: usize,
-    /// Linear solver for every solve with K(P): the fixed point's, the preconditioner of the
-    /// Newton's GMRES, the in-loop and the forward checks, the analysis (default: direct —
+    /// Linear solver for every solve with K(P): the fixed point's, the in-loop and the forward
+    /// checks, the analysis, and the preconditioner of the Newton's GMRES (default: direct —
     /// sparse Cholesky; `cg`: conjugate gradients with the smoothed-aggregation multigrid of
-    /// `softgrasp_fem::iterative`, to a relative residual 1e-10; `auto`: cg from 50 000 free
-    /// dofs).
+    /// `softgrasp_fem::iterative`, to a relative residual 1e-10, and one V-cycle as the GMRES
+    /// preconditioner; `auto`: cg from 50 000 free dofs).
     pub linear_solver: softgrasp_fem::iterative::LinearSolver,
 }
 

@@ -604,6 +604,15 @@ impl Chol {
         }
     }
 
+    /// A preconditioner application for GMRES: `K⁻¹ r` exactly with the Cholesky factor, one
+    /// multigrid V-cycle (≈ `K⁻¹ r`) on the CG path.
+    pub fn precondition(&self, r: &[f64]) -> Result<Vec<f64>, RestShapeError> {
+        match self {
+            Chol::Direct(_) => self.solve(r),
+            Chol::Cg(c) => Ok(c.amg.apply(r)?),
+        }
+    }
+
     /// Solves in place for the columns of a column-major n×m block.
     pub fn solve_block(&self, block: &mut [f64], n: usize, m: usize) -> Result<(), RestShapeError> {
         match self {
@@ -639,8 +648,9 @@ pub(crate) fn norm(v: &[f64]) -> f64 {
     v.iter().map(|x| x * x).sum::<f64>().sqrt()
 }
 
-/// Left-preconditioned restarted GMRES for J d = b with the preconditioner K⁻¹ (Cholesky):
-/// solves K⁻¹J d = K⁻¹b to a relative preconditioned residual `rtol`. Near the solution
+/// Left-preconditioned restarted GMRES for J d = b with the preconditioner M ≈ K⁻¹
+/// ([`Chol::precondition`]: the Cholesky factor, or one multigrid V-cycle on the CG path):
+/// solves M J d = M b to a relative preconditioned residual `rtol`. Near the solution
 /// K⁻¹J = −(I − s J_β), whose spectrum the §3.5 analysis bounds, so few iterations suffice.
 /// Returns `None` when it does not converge in `max_iter` products.
 pub(crate) fn gmres(
@@ -652,7 +662,7 @@ pub(crate) fn gmres(
     max_iter: usize,
 ) -> Option<(Vec<f64>, usize)> {
     let n = b.len();
-    let pb = prec.solve(b).ok()?;
+    let pb = prec.precondition(b).ok()?;
     let bnorm = norm(&pb);
     let mut x = vec![0.0; n];
     if bnorm == 0.0 {
@@ -663,7 +673,7 @@ pub(crate) fn gmres(
         // r = K⁻¹(b − J x)
         let jx = apply_j(&x);
         let res: Vec<f64> = b.iter().zip(&jx).map(|(a, c)| a - c).collect();
-        let r = prec.solve(&res).ok()?;
+        let r = prec.precondition(&res).ok()?;
         let beta = norm(&r);
         if beta <= rtol * bnorm {
             return Some((x, total));
@@ -677,7 +687,7 @@ pub(crate) fn gmres(
         let mut k_used = 0;
         for k in 0..m {
             let w0 = apply_j(&v[k]);
-            let mut w = prec.solve(&w0).ok()?;
+            let mut w = prec.precondition(&w0).ok()?;
             for (i, vi) in v.iter().enumerate() {
                 let hik: f64 = w.iter().zip(vi).map(|(a, c)| a * c).sum();
                 h[i][k] = hik;
@@ -725,5 +735,5 @@ pub(crate) fn gmres(
     }
     let jx = apply_j(&x);
     let res: Vec<f64> = b.iter().zip(&jx).map(|(a, c)| a - c).collect();
-    (norm(&prec.solve(&res).ok()?) <= rtol * bnorm).then_some((x, total))
+    (norm(&prec.precondition(&res).ok()?) <= rtol * bnorm).then_some((x, total))
 }
