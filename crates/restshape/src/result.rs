@@ -112,6 +112,9 @@ pub struct RestShapeResult {
     pub verification: Option<ForwardCheck>,
     /// The §3.5 convergence analysis, when requested.
     pub analysis: Option<AnalysisReport>,
+    /// Newton steps whose GMRES did not converge, solved by the sparse LU of J instead (slow
+    /// and memory-hungry on large meshes: a sign the preconditioner needs attention).
+    pub newton_lu_fallbacks: usize,
     /// The linear solver that ran for the solves with K(P): `direct` or `cg`.
     pub linear_solver: softgrasp_fem::iterative::LinearSolver,
     /// Timings.

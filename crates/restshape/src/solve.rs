@@ -225,6 +225,7 @@ pub fn recover(
         history: run.history,
         verification,
         analysis,
+        newton_lu_fallbacks: run.lu_fallbacks,
         linear_solver: if sys.uses_cg() {
             softgrasp_fem::iterative::LinearSolver::Cg
         } else {
@@ -246,6 +247,8 @@ pub(crate) struct Run {
     pub delta: Vec<f64>,
     pub history: Vec<IterationRecord>,
     pub stop_rule_iteration: Option<usize>,
+    /// Newton steps whose GMRES did not converge and were solved by the sparse LU instead.
+    pub lu_fallbacks: usize,
 }
 
 fn log10(x: f64) -> f64 {
@@ -388,6 +391,7 @@ pub(crate) fn fixed_point(
         delta,
         history,
         stop_rule_iteration: stop_rule,
+        lu_fallbacks: 0,
     })
 }
 
@@ -402,6 +406,7 @@ pub(crate) fn newton(sys: &System, settings: &RestShapeSettings) -> Result<Run, 
     let mut status = Status::MaxIterations;
     let mut x = sys.mesh.nodes.clone();
     let mut r_norm = f64::NAN;
+    let mut lu_fallbacks = 0usize;
     for it in 1..=settings.max_iterations {
         let krylov = settings.newton_linear_solver == NewtonLinearSolver::Gmres;
         let assembled = if krylov {
@@ -429,6 +434,9 @@ pub(crate) fn newton(sys: &System, settings: &RestShapeSettings) -> Result<Run, 
                 let apply = |v: &[f64]| sys.matvec(&jv, v);
                 d_delta = crate::system::gmres(&apply, &ch, &res, 1e-12, 60, 300).map(|(d, _)| d);
             }
+        }
+        if krylov && d_delta.is_none() {
+            lu_fallbacks += 1;
         }
         let d_delta = match d_delta {
             Some(d) => d,
@@ -509,6 +517,7 @@ pub(crate) fn newton(sys: &System, settings: &RestShapeSettings) -> Result<Run, 
         delta,
         history,
         stop_rule_iteration: stop_rule,
+        lu_fallbacks,
     })
 }
 

@@ -590,6 +590,8 @@ fn cg_and_direct_linear_solvers_recover_the_same_rest_shape() {
         assert!(d.status.converged() && c.status.converged(), "{solver:?}");
         assert_eq!(d.linear_solver, LinearSolver::Direct);
         assert_eq!(c.linear_solver, LinearSolver::Cg);
+        // The V-cycle-preconditioned GMRES converges on every Newton step: no LU fallback.
+        assert_eq!(c.newton_lu_fallbacks, 0);
         assert!(
             c.verification.as_ref().unwrap().passed,
             "{:?}",

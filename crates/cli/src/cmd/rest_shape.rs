@@ -183,6 +183,8 @@ struct RunResults<'a> {
     analysis: Option<&'a AnalysisReport>,
     /// The linear solver that ran for the solves with K(P): direct or cg.
     linear_solver: softgrasp::fem::iterative::LinearSolver,
+    /// Newton steps whose GMRES failed and the sparse LU solved instead.
+    newton_lu_fallbacks: usize,
 }
 
 fn run_results<'a>(label: &str, r: &'a RestShapeResult) -> RunResults<'a> {
@@ -202,6 +204,7 @@ fn run_results<'a>(label: &str, r: &'a RestShapeResult) -> RunResults<'a> {
         history: &r.history,
         analysis: r.analysis.as_ref(),
         linear_solver: r.linear_solver,
+        newton_lu_fallbacks: r.newton_lu_fallbacks,
     }
 }
 
