@@ -792,12 +792,8 @@ impl<const D: usize> Engine<D> {
         // between round fingers) carries a rigid part many orders above its deformation, and
         // the round-off of `S u` (measured: 4e-15 of `max S_ii · max |u|`) divided by forces
         // near zero read as an equilibrium error of up to 1e286.
-        let mut smax: f64 = 0.0;
-        for i in 0..self.body.m {
-            smax = smax.max(self.body.s[(i, i)].abs());
-        }
         let umax = st.u.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-        s.max(1e-5 * smax * umax).max(1e-300)
+        s.max(1e-5 * self.stiffness_scale * umax).max(1e-300)
     }
 
     fn rows_for(

@@ -1390,8 +1390,6 @@ pub struct ThirdForceResult {
     pub evaluations: usize,
     /// The rigid optimum at the same contact points.
     pub rigid: RigidComparison,
-    /// The optimal squeeze with the push.
-    pub run: SqueezeRun,
 }
 
 /// The finger translations that resist a push `f₃` at `p₃` with the least finger work.
@@ -1407,7 +1405,7 @@ pub struct ThirdForceResult {
 pub fn resist_third_force(
     setup: &Squeeze2dSetup,
     push: ThirdForce,
-) -> Result<ThirdForceResult, GraspError> {
+) -> Result<(ThirdForceResult, SqueezeRun), GraspError> {
     use nalgebra::{Matrix3, Vector3};
     let q = V2::new(push.point[0], push.point[1]);
     let node = setup
@@ -1590,24 +1588,26 @@ pub fn resist_third_force(
             .map(|k| (finger_forces[k][0] - rf[k][0]).hypot(finger_forces[k][1] - rf[k][1]) / scale)
             .fold(0.0f64, f64::max)
     });
-    Ok(ThirdForceResult {
-        push,
-        node,
-        node_position: [pn[0], pn[1]],
-        sigma,
-        translations,
-        work: work(&run),
-        finger_forces,
-        sigma_min,
-        sweep,
-        evaluations: evals,
-        rigid: RigidComparison {
-            least_squeeze_forces: least,
-            sum_normal_squared_forces: sq,
-            relative_difference,
+    Ok((
+        ThirdForceResult {
+            push,
+            node,
+            node_position: [pn[0], pn[1]],
+            sigma,
+            translations,
+            work: work(&run),
+            finger_forces,
+            sigma_min,
+            sweep,
+            evaluations: evals,
+            rigid: RigidComparison {
+                least_squeeze_forces: least,
+                sum_normal_squared_forces: sq,
+                relative_difference,
+            },
         },
         run,
-    })
+    ))
 }
 
 /// Result of [`run`].
@@ -1630,41 +1630,14 @@ pub struct Squeeze2dResult {
     /// The stable-squeeze search (mode = stable).
     pub stable: Option<StableSearch>,
     /// The least-work resistance of a third force (`third_force` given); `run` is its squeeze.
-    pub third_force: Option<ThirdForceSummary>,
-}
-
-/// [`ThirdForceResult`] without its run (which is the result's `run`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct ThirdForceSummary {
-    /// The push as given.
-    pub push: ThirdForce,
-    /// Node taking it.
-    pub node: usize,
-    /// Its position (m).
-    pub node_position: [f64; 2],
-    /// Relative approach σ at the optimum (m).
-    pub sigma: f64,
-    /// Least resisting σ (m).
-    pub sigma_min: f64,
-    /// Finger translations at the optimum (m).
-    pub translations: [[f64; 2]; 2],
-    /// Least finger work (J): the grasp quality.
-    pub work: f64,
-    /// Finger forces at the end (N).
-    pub finger_forces: [[f64; 2]; 2],
-    /// `(σ, work)` of the resisting squeezes tried.
-    pub sweep: Vec<(f64, f64)>,
-    /// Squeezes run.
-    pub evaluations: usize,
-    /// The rigid optimum at the same contact points.
-    pub rigid: RigidComparison,
+    pub third_force: Option<ThirdForceResult>,
 }
 
 /// Runs the squeeze the settings ask for.
 pub fn run(setup: &Squeeze2dSetup) -> Result<Squeeze2dResult, GraspError> {
     let s = setup.squeeze;
     if let Some(push) = setup.settings.third_force {
-        let t = resist_third_force(setup, push)?;
+        let (t, run) = resist_third_force(setup, push)?;
         let g = setup.grip;
         let d = t.translations;
         let approach = (d[0][0] - d[1][0]) * g[0] + (d[0][1] - d[1][1]) * g[1];
@@ -1676,20 +1649,8 @@ pub fn run(setup: &Squeeze2dSetup) -> Result<Squeeze2dResult, GraspError> {
             approach,
             pure: None,
             stable: None,
-            third_force: Some(ThirdForceSummary {
-                push: t.push,
-                node: t.node,
-                node_position: t.node_position,
-                sigma: t.sigma,
-                sigma_min: t.sigma_min,
-                translations: t.translations,
-                work: t.work,
-                finger_forces: t.finger_forces,
-                sweep: t.sweep,
-                evaluations: t.evaluations,
-                rigid: t.rigid,
-            }),
-            run: t.run,
+            third_force: Some(t),
+            run,
         });
     }
     let (run, pure, stable) = match setup.settings.mode {

@@ -387,7 +387,7 @@ fn the_soft_third_force_resistance_tends_to_the_rigid_optimum_as_e_grows() {
             s.mu = 0.8;
             s.contacts = Some([[-1.0, -3f64.sqrt()], [0.0, 2.0]]);
         });
-        let r = squeeze2d::resist_third_force(
+        let (r, run) = squeeze2d::resist_third_force(
             &su,
             ThirdForce {
                 point: [2.0, 0.0],
@@ -395,9 +395,9 @@ fn the_soft_third_force_resistance_tends_to_the_rigid_optimum_as_e_grows() {
             },
         )
         .unwrap();
-        r.run.invariants.within_spec().unwrap();
+        run.invariants.within_spec().unwrap();
         // Held in place, in equilibrium with the push.
-        assert!(r.run.rigid_motion_component.relative <= 1e-10);
+        assert!(run.rigid_motion_component.relative <= 1e-10);
         let f = r.finger_forces;
         let res = (f[0][0] + f[1][0] - 2.0).hypot(f[0][1] + f[1][1]);
         assert!(res < 1e-9, "forces {f:?} do not balance the push");

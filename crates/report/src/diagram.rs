@@ -64,6 +64,24 @@ pub struct ForceDiagram {
     pub size: (u32, u32),
 }
 
+/// The polylines of an arrow from `from` along `vec`: the shaft and a head of length
+/// `min(head, 0.4 |vec|)` at ±20° (none for a zero or non-finite vector).
+pub(crate) fn arrow_segments(from: (f64, f64), vec: (f64, f64), head: f64) -> Vec<Vec<(f64, f64)>> {
+    let tip = (from.0 + vec.0, from.1 + vec.1);
+    let len = vec.0.hypot(vec.1);
+    if len.is_nan() || len <= 0.0 {
+        return vec![];
+    }
+    let (ux, uy) = (vec.0 / len, vec.1 / len);
+    let h = head.min(0.4 * len);
+    let (c, s) = (0.35f64.cos(), 0.35f64.sin());
+    let back = |sgn: f64| {
+        let (rx, ry) = (ux * c - sgn * uy * s, sgn * ux * s + uy * c);
+        (tip.0 - h * rx, tip.1 - h * ry)
+    };
+    vec![vec![from, tip], vec![back(1.0), tip, back(-1.0)]]
+}
+
 impl ForceDiagram {
     /// An empty diagram.
     pub fn new(title: &str) -> Self {
@@ -178,21 +196,7 @@ impl ForceDiagram {
                 .map_err(|e| e.to_string())?;
         }
         let cone_colors = [BLUE, RED, GREEN, MAGENTA, CYAN];
-        let arrow = |from: (f64, f64), vec: (f64, f64)| -> Vec<Vec<(f64, f64)>> {
-            let tip = (from.0 + vec.0, from.1 + vec.1);
-            let len = vec.0.hypot(vec.1);
-            if len <= 0.0 {
-                return vec![];
-            }
-            let (ux, uy) = (vec.0 / len, vec.1 / len);
-            let h = (0.04 * ext).min(0.4 * len);
-            let (c, s) = (0.35f64.cos(), 0.35f64.sin());
-            let back = |sgn: f64| {
-                let (rx, ry) = (ux * c - sgn * uy * s, sgn * ux * s + uy * c);
-                (tip.0 - h * rx, tip.1 - h * ry)
-            };
-            vec![vec![from, tip], vec![back(1.0), tip, back(-1.0)]]
-        };
+        let arrow = |from: (f64, f64), vec: (f64, f64)| arrow_segments(from, vec, 0.04 * ext);
         let text = ("sans-serif", 16).into_font();
         for (i, c) in self.contacts.iter().enumerate() {
             let color = cone_colors[i % cone_colors.len()];

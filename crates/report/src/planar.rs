@@ -191,24 +191,17 @@ impl SqueezePicture {
             .map_err(|e| e.to_string())?;
         for (p, f) in &self.arrows {
             let v = (scale * f.0, scale * f.1);
-            let len = v.0.hypot(v.1);
-            if len.is_nan() || len <= 0.0 {
-                continue;
-            }
             // Drawn ending at the point: the finger pushes the body.
             let from = (p.0 - v.0, p.1 - v.1);
-            let (ux, uy) = (v.0 / len, v.1 / len);
-            let hl = (0.03 * ext).min(0.4 * len);
-            let (c, s) = (0.35f64.cos(), 0.35f64.sin());
-            let back = |sg: f64| {
-                let (rx, ry) = (ux * c - sg * uy * s, sg * ux * s + uy * c);
-                (p.0 - hl * rx, p.1 - hl * ry)
-            };
+            let segs = crate::diagram::arrow_segments(from, v, 0.03 * ext);
+            if segs.is_empty() {
+                continue;
+            }
             chart
-                .draw_series([
-                    PathElement::new(vec![from, *p], BLUE.stroke_width(3)),
-                    PathElement::new(vec![back(1.0), *p, back(-1.0)], BLUE.stroke_width(3)),
-                ])
+                .draw_series(
+                    segs.into_iter()
+                        .map(|sg| PathElement::new(sg, BLUE.stroke_width(3))),
+                )
                 .map_err(|e| e.to_string())?;
             chart
                 .draw_series([Text::new(
