@@ -86,6 +86,15 @@ pub struct Condensed<const D: usize> {
     pub positions: Vec<SVector<f64, D>>,
 }
 
+/// A full-length load condensed onto the candidates ([`Condensed::condense_load`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CondensedLoad {
+    /// `ê = e_c − K_ci K_ii⁻¹ e_i` (length `m`).
+    pub hat: Vec<f64>,
+    /// `[κ_fe, κ_ee] = [f_iᵀ K_ii⁻¹ e_i, e_iᵀ K_ii⁻¹ e_i]` (J per unit load factors).
+    pub kappa: [f64; 2],
+}
+
 /// Rigid modes of a point set (3D: 3 translations + 3 rotations; 2D: 2 + 1), as full-length
 /// vectors over the nodes `pts` (`D` entries per point).
 pub fn rigid_modes<const D: usize>(pts: &[SVector<f64, D>]) -> Vec<Vec<f64>> {
@@ -456,13 +465,26 @@ impl<const D: usize> Condensed<D> {
 
     /// Full displacement vector (length `D n`) from the condensed one at load factor λ.
     pub fn recover(&self, u_c: &[f64], lambda: f64) -> Vec<f64> {
+        self.recover_with(u_c, lambda, &[], 0.0)
+    }
+
+    /// [`Condensed::recover`] with a second full-length load `β e` on the body (see
+    /// [`Condensed::condense_load`]); `e` empty: none.
+    pub fn recover_with(&self, u_c: &[f64], lambda: f64, e: &[f64], beta: f64) -> Vec<f64> {
         let mut u = vec![0.0; self.n_dof];
         for (k, &g) in self.global_c.iter().enumerate() {
             u[g] = u_c[k];
         }
         if let (Some(llt), Some(kic)) = (&self.llt, &self.k_ic) {
             let ni = self.global_i.len();
-            let mut rhs = Mat::<f64>::from_fn(ni, 1, |i, _| lambda * self.load_i[i]);
+            let mut rhs = Mat::<f64>::from_fn(ni, 1, |i, _| {
+                let extra = if e.is_empty() {
+                    0.0
+                } else {
+                    beta * e[self.global_i[i]]
+                };
+                lambda * self.load_i[i] + extra
+            });
             let r = kic.as_ref();
             let cp = r.symbolic().col_ptr();
             let ri = r.symbolic().row_idx();
@@ -478,6 +500,48 @@ impl<const D: usize> Condensed<D> {
             }
         }
         u
+    }
+
+    /// Condenses a second full-length load `e` (length `D n`, e.g. a body force) onto the
+    /// candidates as the reference load is: `ê = e_c − K_ci K_ii⁻¹ e_i`, with the interior
+    /// couplings `κ_fe = f_iᵀ K_ii⁻¹ e_i` and `κ_ee = e_iᵀ K_ii⁻¹ e_i` that the strain energy
+    /// and the load work need (one sparse solve). A rigid motion `r` does the same work on
+    /// `ê` at the candidates as on `e` over the whole body (`r_cᵀ ê = rᵀ e`, since
+    /// `K r = 0`), so resultants and moments are preserved.
+    pub fn condense_load(&self, e: &[f64]) -> Result<CondensedLoad, ContactError> {
+        if e.len() != self.n_dof {
+            return Err(ContactError::InvalidInput {
+                reason: format!(
+                    "body load has length {}, expected {} ({D} per node)",
+                    e.len(),
+                    self.n_dof
+                ),
+            });
+        }
+        if let Some(k) = e.iter().position(|x| !x.is_finite()) {
+            return Err(ContactError::InvalidInput {
+                reason: format!("body load entry {k} is not finite"),
+            });
+        }
+        let mut hat: Vec<f64> = self.global_c.iter().map(|&g| e[g]).collect();
+        let mut kappa = [0.0; 2];
+        if let (Some(llt), Some(kic)) = (&self.llt, &self.k_ic) {
+            let e_i: Vec<f64> = self.global_i.iter().map(|&g| e[g]).collect();
+            let mut y = Mat::<f64>::from_fn(e_i.len(), 1, |i, _| e_i[i]);
+            llt.solve_in_place(y.as_mut());
+            kappa[0] = (0..e_i.len()).map(|i| self.load_i[i] * y[(i, 0)]).sum();
+            kappa[1] = (0..e_i.len()).map(|i| e_i[i] * y[(i, 0)]).sum();
+            let r = kic.as_ref();
+            let cp = r.symbolic().col_ptr();
+            let ri = r.symbolic().row_idx();
+            let v = r.val();
+            for (j, h) in hat.iter_mut().enumerate() {
+                for p in cp[j]..cp[j + 1] {
+                    *h -= v[p] * y[(ri[p], 0)];
+                }
+            }
+        }
+        Ok(CondensedLoad { hat, kappa })
     }
 
     /// Global dof of condensed index `k`.

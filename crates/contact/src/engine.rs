@@ -105,6 +105,10 @@ pub struct Energy {
     pub snap_dissipation: f64,
 }
 
+fn is_zero_pair(k: &[f64; 2]) -> bool {
+    k[0] == 0.0 && k[1] == 0.0
+}
+
 /// A quasi-static state of the body and its contacts.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct State<const D: usize> {
@@ -124,6 +128,14 @@ pub struct State<const D: usize> {
     pub contacts: Vec<NodeContact<D>>,
     /// Extra load on the candidate dofs (condensed, N per unit β).
     pub extra_load: Vec<f64>,
+    /// The full-length load (`D n`, N per unit β) that `extra_load` condenses when the extra
+    /// load acts on the whole body ([`Engine::set_body_load`]); empty when it acts on the
+    /// candidate dofs only.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub extra_body: Vec<f64>,
+    /// `[κ_fe, κ_ee]` of `extra_body` ([`crate::condense::CondensedLoad`]); zero when empty.
+    #[serde(default, skip_serializing_if = "is_zero_pair")]
+    pub extra_kappa: [f64; 2],
     /// Work/energy accumulators.
     pub energy: Energy,
 }
@@ -328,6 +340,16 @@ pub struct Stage<const D: usize> {
     pub extra_rate: f64,
     /// Stop as soon as every active contact on this finger slips (gross slip of a finger).
     pub stop_on_gross_slip: Vec<usize>,
+    /// Stop (`Stopped`) as soon as a contact active at the stage's start has moved farther
+    /// than this (m) relative to its obstacle: the body slips in the grip (checked after every
+    /// accepted segment, so the stop lies within one segment of the crossing).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stop_on_slip: Option<f64>,
+    /// Stop (`Stopped`) as soon as any candidate has moved farther than this (m) since the
+    /// stage's start (contacts relative to their obstacle): the body turns or slides, also
+    /// where the contacts themselves barely move (a twist about an axis through them).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stop_on_motion: Option<f64>,
 }
 
 impl<const D: usize> Stage<D> {
@@ -339,6 +361,8 @@ impl<const D: usize> Stage<D> {
             load_rate: dlambda,
             extra_rate: 0.0,
             stop_on_gross_slip: vec![],
+            stop_on_slip: None,
+            stop_on_motion: None,
         }
     }
 
@@ -350,6 +374,8 @@ impl<const D: usize> Stage<D> {
             load_rate: 0.0,
             extra_rate: 0.0,
             stop_on_gross_slip: vec![],
+            stop_on_slip: None,
+            stop_on_motion: None,
         }
     }
 }
@@ -577,6 +603,8 @@ impl<const D: usize> Engine<D> {
                 nc
             ],
             extra_load: vec![0.0; self.body.m],
+            extra_body: Vec::new(),
+            extra_kappa: [0.0; 2],
             energy: Energy {
                 obstacle_work: vec![0.0; self.obstacles.len()],
                 min_segment_dissipation: 0.0,
@@ -644,7 +672,7 @@ impl<const D: usize> Engine<D> {
     /// Strain energy of a state, `½ uᵀ K u = ½ (λ fᵀu + β eᵀu_c + R·u_c)` (J).
     pub fn strain_energy(&self, st: &State<D>) -> f64 {
         let fu = self.load_dot_u(st);
-        let eu: f64 = st.extra_load.iter().zip(&st.u).map(|(a, b)| a * b).sum();
+        let eu = self.extra_dot_u(st);
         let mut ru = 0.0;
         for (a, c) in st.contacts.iter().enumerate() {
             ru += c.force.dot(&self.node_u(&st.u, a));
@@ -655,7 +683,13 @@ impl<const D: usize> Engine<D> {
     /// `fᵀ u` of the full reference load against the full displacement, from condensed data.
     fn load_dot_u(&self, st: &State<D>) -> f64 {
         let fu: f64 = self.body.fhat.iter().zip(&st.u).map(|(a, b)| a * b).sum();
-        fu + st.lambda * self.body.kappa
+        fu + st.lambda * self.body.kappa + st.extra_factor * st.extra_kappa[0]
+    }
+
+    /// `eᵀ u` of the extra load against the full displacement, from condensed data.
+    fn extra_dot_u(&self, st: &State<D>) -> f64 {
+        let eu: f64 = st.extra_load.iter().zip(&st.u).map(|(a, b)| a * b).sum();
+        eu + st.lambda * st.extra_kappa[0] + st.extra_factor * st.extra_kappa[1]
     }
 
     /// Resets the energy accumulators (start of a run).
@@ -746,12 +780,12 @@ impl<const D: usize> Engine<D> {
     /// contacts and disables `k`. The previous extra load `β e` is folded in and β set to 1,
     /// so a stage with `extra_rate = −1` over length 1 ramps the transferred support to zero.
     pub fn transfer_to_load(&self, st: &mut State<D>, k: usize) {
-        let mut extra = vec![0.0; self.body.m];
+        let mut forces = vec![0.0; self.body.m];
         for (a, c) in st.contacts.iter_mut().enumerate() {
             if c.mode.obstacle() == Some(k) {
                 for d in 0..D {
                     if let Some(p) = self.body.dof[a][d] {
-                        extra[p] += c.force[d];
+                        forces[p] += c.force[d];
                     }
                 }
                 c.mode = Mode::Free;
@@ -762,10 +796,27 @@ impl<const D: usize> Engine<D> {
         if k < st.enabled.len() {
             st.enabled[k] = false;
         }
-        for (p, e) in extra.iter_mut().enumerate() {
-            *e += st.extra_factor * st.extra_load[p];
-        }
+        let beta = st.extra_factor;
+        let extra: Vec<f64> = forces
+            .iter()
+            .zip(&st.extra_load)
+            .map(|(f, e)| f + beta * e)
+            .collect();
+        let mut body = std::mem::take(&mut st.extra_body);
+        let kappa = st.extra_kappa;
         self.set_extra_load(st, extra);
+        if !body.is_empty() {
+            // A body load folded in at β: the new extra load (per unit β = 1) is the old one
+            // times β plus the transferred forces, which sit on candidate dofs.
+            for x in body.iter_mut() {
+                *x *= beta;
+            }
+            for (p, f) in forces.iter().enumerate() {
+                body[self.body.global_dof(p)] += f;
+            }
+            st.extra_body = body;
+            st.extra_kappa = [beta * kappa[0], beta * beta * kappa[1]];
+        }
         st.extra_factor = 1.0;
     }
 
@@ -773,6 +824,30 @@ impl<const D: usize> Engine<D> {
     pub fn set_extra_load(&self, st: &mut State<D>, extra: Vec<f64>) {
         assert_eq!(extra.len(), self.body.m);
         st.extra_load = extra;
+        st.extra_body.clear();
+        st.extra_kappa = [0.0; 2];
+    }
+
+    /// Sets a full-length extra load `e` on the whole body (`D n`, N per unit β; e.g. a body
+    /// force for a grasp-margin test) with β = 0: a following stage with `extra_rate` ramps
+    /// it. The engine condenses it onto the candidates with one sparse solve, and the strain
+    /// energy, the load work, the recovered displacement and the full residual account for
+    /// its interior part. Refused while an extra load acts (β e ≠ 0).
+    pub fn set_body_load(&self, st: &mut State<D>, e: &[f64]) -> Result<(), ContactError> {
+        if st.extra_factor != 0.0 && st.extra_load.iter().any(|&x| x != 0.0) {
+            return Err(ContactError::InvalidInput {
+                reason: format!(
+                    "set_body_load: an extra load acts (β = {:e}); ramp it to zero first",
+                    st.extra_factor
+                ),
+            });
+        }
+        let c = self.body.condense_load(e)?;
+        st.extra_load = c.hat;
+        st.extra_body = e.to_vec();
+        st.extra_kappa = c.kappa;
+        st.extra_factor = 0.0;
+        Ok(())
     }
 
     fn force_scale(&self, st: &State<D>) -> f64 {
@@ -2510,9 +2585,7 @@ impl<const D: usize> Engine<D> {
             .collect();
         let eu: Vec<SVector<f64, 1>> = st3
             .iter()
-            .map(|s| {
-                SVector::<f64, 1>::new(s.extra_load.iter().zip(&s.u).map(|(x, y)| x * y).sum())
-            })
+            .map(|s| SVector::<f64, 1>::new(self.extra_dot_u(s)))
             .collect();
         e.extra_work += integ([&bet[0], &bet[1], &bet[2]], [&eu[0], &eu[1], &eu[2]], mid);
         s1.energy = e;
@@ -2535,6 +2608,7 @@ impl<const D: usize> Engine<D> {
         // and the stuck handler switch modes without moving the state).
         let mut accepted_contacts = st.contacts.clone();
         let mut accepted_events = 0usize;
+        let start_rel = self.contact_positions(st);
         let hom0 = (
             self.homotopy_count.0.load(Ordering::Relaxed),
             self.homotopy_count.1.load(Ordering::Relaxed),
@@ -2661,6 +2735,16 @@ impl<const D: usize> Engine<D> {
             };
             if let Some(stat) = self.gross_slip(st, stage) {
                 break stat;
+            }
+            if let Some(limit) = stage.stop_on_slip {
+                if self.slipped_since(st, &start_rel, false) > limit {
+                    break Status::Stopped { param: st.param };
+                }
+            }
+            if let Some(limit) = stage.stop_on_motion {
+                if self.slipped_since(st, &start_rel, true) > limit {
+                    break Status::Stopped { param: st.param };
+                }
             }
             if st.param >= t_end - eps_t {
                 break Status::Completed;
@@ -2956,6 +3040,38 @@ impl<const D: usize> Engine<D> {
         best
     }
 
+    /// Per candidate: the obstacle it touches (`None`: free) and `u_a − offset_k` (`u_a`).
+    fn contact_positions(&self, st: &State<D>) -> Vec<(Option<usize>, SVector<f64, D>)> {
+        st.contacts
+            .iter()
+            .enumerate()
+            .map(|(a, c)| {
+                let k = c.mode.obstacle();
+                let off = k.map(|k| st.offsets[k]).unwrap_or_else(SVector::zeros);
+                (k, self.node_u(&st.u, a) - off)
+            })
+            .collect()
+    }
+
+    /// The farthest a candidate has moved since `start` (m): the contacts of `start` relative
+    /// to their obstacle, and with `all` also the free candidates (absolutely).
+    fn slipped_since(
+        &self,
+        st: &State<D>,
+        start: &[(Option<usize>, SVector<f64, D>)],
+        all: bool,
+    ) -> f64 {
+        start
+            .iter()
+            .enumerate()
+            .filter(|(_, (k, _))| all || k.is_some())
+            .map(|(a, (k, r0))| {
+                let off = k.map(|k| st.offsets[k]).unwrap_or_else(SVector::zeros);
+                (self.node_u(&st.u, a) - off - r0).norm()
+            })
+            .fold(0.0, f64::max)
+    }
+
     fn gross_slip(&self, st: &State<D>, stage: &Stage<D>) -> Option<Status> {
         for &f in &stage.stop_on_gross_slip {
             let mut n_active = 0;
@@ -3093,13 +3209,24 @@ impl<const D: usize> Engine<D> {
     /// Full-model equilibrium residual `‖K u − λ f − R − β e‖∞` on the free dofs relative to
     /// the force scale (recovers all interior displacements; one sparse solve).
     pub fn full_residual(&self, st: &State<D>) -> f64 {
-        let u = self.body.recover(&st.u, st.lambda);
+        let u = self.full_displacement(st);
         let n = u.len();
         let mut f: Vec<f64> = self.body.load.iter().map(|x| st.lambda * x).collect();
+        let on_body = !st.extra_body.is_empty();
+        if on_body {
+            for (fi, e) in f.iter_mut().zip(&st.extra_body) {
+                *fi += st.extra_factor * e;
+            }
+        }
         for (a, c) in st.contacts.iter().enumerate() {
             for d in 0..D {
                 if let Some(p) = self.body.dof[a][d] {
-                    f[self.body.global_dof(p)] += c.force[d] + st.extra_factor * st.extra_load[p];
+                    let extra = if on_body {
+                        0.0
+                    } else {
+                        st.extra_factor * st.extra_load[p]
+                    };
+                    f[self.body.global_dof(p)] += c.force[d] + extra;
                 }
             }
         }
@@ -3170,7 +3297,8 @@ impl<const D: usize> Engine<D> {
 
     /// Full displacement vector (length `D n`) of a state.
     pub fn full_displacement(&self, st: &State<D>) -> Vec<f64> {
-        self.body.recover(&st.u, st.lambda)
+        self.body
+            .recover_with(&st.u, st.lambda, &st.extra_body, st.extra_factor)
     }
 }
 

@@ -85,6 +85,13 @@ pub enum Step<const D: usize> {
         /// Obstacle index.
         obstacle: usize,
     },
+    /// Set a full-length extra load on the whole body (`D` numbers per node, N per unit β)
+    /// with β = 0 (see [`Engine::set_body_load`]); a following stage with `extra_rate` ramps
+    /// it (e.g. a grasp-margin test pulls the held body along a direction).
+    SetBodyLoad {
+        /// The load, `D n` numbers.
+        load: Vec<f64>,
+    },
 }
 
 /// Applies one scripted step to `st`: runs a stage (returning its result) or changes the
@@ -131,6 +138,9 @@ pub fn apply_step<const D: usize>(
                 return Err(bad_obstacle(*obstacle, eng.obstacles.len()));
             }
             eng.transfer_to_load(st, *obstacle);
+        }
+        Step::SetBodyLoad { load } => {
+            eng.set_body_load(st, load)?;
         }
         Step::Run(stage) => {
             if stage.velocity.len() > eng.obstacles.len() {

@@ -138,6 +138,12 @@ pub enum LiftOutcome {
         /// Finger number.
         finger: usize,
     },
+    /// Margin tests only: the body slid (or, in a twist test, turned) in the grip by the
+    /// test's slip limit before any finger slipped as a whole.
+    Slid {
+        /// How far the farthest node moved, m.
+        slip: f64,
+    },
     /// The contacts cannot hold the body at all (e.g. a two-point grip whose axis misses the
     /// centre of mass: the body would rotate about it, or fall away).
     CannotHold {
@@ -217,6 +223,8 @@ pub fn lift_test<const D: usize>(
         load_rate: 0.0,
         extra_rate: -1.0,
         stop_on_gross_slip: groups.clone(),
+        stop_on_slip: None,
+        stop_on_motion: None,
     };
     let r1 = apply(&mut run.eng, &mut st, Step::Run(transfer))?.expect("a stage");
     events += r1.events.len();
@@ -229,6 +237,8 @@ pub fn lift_test<const D: usize>(
             load_rate: max_factor - st.lambda,
             extra_rate: 0.0,
             stop_on_gross_slip: groups.clone(),
+            stop_on_slip: None,
+            stop_on_motion: None,
         };
         let r2 = apply(&mut run.eng, &mut st, Step::Run(over))?.expect("a stage");
         events += r2.events.len();
@@ -245,22 +255,7 @@ pub fn lift_test<const D: usize>(
         .iter()
         .map(|&k| run.eng.obstacle_force(&st, k))
         .sum();
-    let outcome = match status {
-        Status::Completed => LiftOutcome::Passed,
-        Status::Stopped { .. } => {
-            // the group whose contacts all slip; at the onset of gross slip found by the
-            // mode search (state restored to the last accepted one), the group closest to
-            // its cones
-            let finger = groups
-                .iter()
-                .copied()
-                .find(|&f| gross_slip_of(&run.eng, &st, f))
-                .unwrap_or_else(|| closest_to_cone(&run.eng, &st, &groups));
-            LiftOutcome::GrossSlip { finger }
-        }
-        Status::Unsupported { would, .. } => LiftOutcome::CannotHold { would },
-        s => LiftOutcome::Breakdown { status: s },
-    };
+    let outcome = classify(&run.eng, &st, &groups, status);
     let test = LiftTest {
         outcome,
         liftable_weight: held.norm(),
@@ -275,6 +270,147 @@ pub fn lift_test<const D: usize>(
         invariants: worst,
     };
     Ok((test, script))
+}
+
+/// The outcome of a stage ramped against the grip (lift test, margin test): completed is
+/// `Passed`; a stop is gross slip of the finger group whose contacts all slip (at the onset of
+/// gross slip found by the mode search, state restored to the last accepted one: the group
+/// closest to its cones); loss of support is `CannotHold`; anything else a breakdown.
+fn classify<const D: usize>(
+    eng: &Engine<D>,
+    st: &State<D>,
+    groups: &[usize],
+    status: Status,
+) -> LiftOutcome {
+    match status {
+        Status::Completed => LiftOutcome::Passed,
+        Status::Stopped { .. } => {
+            let finger = groups
+                .iter()
+                .copied()
+                .find(|&f| gross_slip_of(eng, st, f))
+                .unwrap_or_else(|| closest_to_cone(eng, st, groups));
+            LiftOutcome::GrossSlip { finger }
+        }
+        Status::Unsupported { would, .. } => LiftOutcome::CannotHold { would },
+        s => LiftOutcome::Breakdown { status: s },
+    }
+}
+
+/// Result of one grasp-margin test ([`margin_test`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MarginTest {
+    /// What was applied ("+x", "−z", "+twist", …).
+    pub load: String,
+    /// How the test ended: `passed` (held up to the cap), `gross_slip`, `cannot_hold` or
+    /// `breakdown`.
+    #[serde(flatten)]
+    pub outcome: LiftOutcome,
+    /// The load factor β reached (in the unit of the test's load); `None` on a breakdown,
+    /// which is not a margin.
+    pub margin: Option<f64>,
+    /// The cap of β.
+    pub cap: f64,
+    /// Total force of the fingers on the body when the test ended, N (with the weight and
+    /// the extra load it balances them: equilibrium of the held body).
+    pub held_force: Vec<f64>,
+    /// Events during the test.
+    pub events: usize,
+    /// Worst invariants over the test.
+    pub invariants: Invariants,
+}
+
+/// A grasp-margin test on a copy of the run's state (the quasi-static counterpart of a shake
+/// or twist test): the table is taken out, the full-length body load `load` (N per unit β,
+/// `D` per node) is set and β ramped from 0 to `cap`, stopping at gross slip of a finger or
+/// loss of support, or once a contact has slipped `slip` (m) relative to its finger (the body
+/// slides in the grip: `gross_slip` naming the finger group nearest its cones), or with
+/// `motion` once any candidate has moved that far (the body turns in the grip where the
+/// contacts barely move: a twist about an axis through them). The margin is the β reached.
+/// Returns the test and its script from the run's start (for a dump).
+pub fn margin_test<const D: usize>(
+    run: &Run<D>,
+    table: usize,
+    label: &str,
+    load: Vec<f64>,
+    cap: f64,
+    slip: f64,
+    motion: Option<f64>,
+) -> Result<(MarginTest, Vec<Step<D>>), ContactError> {
+    let fingers = run.fingers();
+    let groups: Vec<usize> = fingers
+        .iter()
+        .filter_map(|&k| match run.eng.obstacles[k].role {
+            Role::Finger(i) => Some(i),
+            _ => None,
+        })
+        .collect();
+    let mut st = run.st.clone();
+    let st0 = run.st.clone();
+    let mut script = run.script.clone();
+    // Only steps that leave the engine as it is: tests of one run can go in parallel.
+    let steps = [
+        Step::SetEnabled {
+            obstacle: table,
+            enabled: false,
+        },
+        Step::SetBodyLoad { load },
+        Step::Run(Stage {
+            length: cap,
+            velocity: vec![],
+            load_rate: 0.0,
+            extra_rate: 1.0,
+            stop_on_gross_slip: groups.clone(),
+            stop_on_slip: Some(slip),
+            stop_on_motion: motion,
+        }),
+    ];
+    let mut last = None;
+    for step in steps {
+        match &step {
+            Step::SetEnabled { obstacle, enabled } => {
+                run.eng.set_enabled(&mut st, *obstacle, *enabled)?
+            }
+            Step::SetBodyLoad { load } => run.eng.set_body_load(&mut st, load)?,
+            Step::Run(stage) => last = Some(run.eng.run_stage(&mut st, stage)),
+            _ => unreachable!("margin tests set no friction, offset or transfer"),
+        }
+        script.push(step);
+    }
+    let r = last.expect("a stage");
+    let mut outcome = classify(&run.eng, &st, &groups, r.status);
+    if matches!(r.status, Status::Stopped { .. })
+        && !groups.iter().any(|&f| gross_slip_of(&run.eng, &st, f))
+    {
+        // Stopped by the slip (motion) limit, not by a finger slipping as a whole.
+        let moved = (0..st.contacts.len())
+            .filter(|&a| motion.is_some() || st0.contacts[a].mode.obstacle().is_some())
+            .map(|a| (run.eng.position(&st, a) - run.eng.position(&st0, a)).norm())
+            .fold(0.0, f64::max);
+        if moved >= motion.unwrap_or(slip) * (1.0 - 1e-9) {
+            outcome = LiftOutcome::Slid { slip: moved };
+        }
+    }
+    let held: SVector<f64, D> = fingers
+        .iter()
+        .map(|&k| run.eng.obstacle_force(&st, k))
+        .sum();
+    let margin = match outcome {
+        LiftOutcome::Breakdown { .. } => None,
+        _ => Some(st.extra_factor),
+    };
+    Ok((
+        MarginTest {
+            load: label.into(),
+            outcome,
+            margin,
+            cap,
+            held_force: held.iter().copied().collect(),
+            events: r.events.len(),
+            invariants: r.worst,
+        },
+        script,
+    ))
 }
 
 /// The finger group whose least-loaded contact is nearest to its cone (max over the group of

@@ -34,6 +34,7 @@ use crate::drivers::{self, LiftOutcome, LiftTest, Run};
 use crate::rest::{self, RestFacet};
 use crate::GraspError;
 use nalgebra::Vector3;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use softgrasp_contact::problem::{BodySpec as ContactBody, ContactProblem, Step};
 use softgrasp_contact::{
@@ -107,6 +108,17 @@ pub struct PickupSettings {
     pub max_reruns: usize,
     /// Keep a copy of the state after every squeeze step (for `.vtu` output; default: false).
     pub keep_states: bool,
+    /// Grasp margins after a successful lift (default: true): the largest extra body force
+    /// along ±x, ±y, ±z (object weights) and twist about the grip axis (N·m) the grip holds
+    /// before gross slip, each ramped from the held state with the table taken away.
+    pub margins: bool,
+    /// Cap of the margin ramps (default: 5): forces up to `margin_cap` object weights,
+    /// twists up to `margin_cap · W · r_g` (r_g: radius of gyration about the grip axis).
+    pub margin_cap: f64,
+    /// A margin test also ends once a contact has slipped this far relative to its finger
+    /// (a twist test: once any candidate node has moved this far), m (default: 0.05 R): the
+    /// object slides or turns in the grip.
+    pub margin_slip: Option<f64>,
     /// Contact-engine settings (`[engine]` table; defaults: `softgrasp_contact::Settings`).
     pub engine: softgrasp_contact::Settings,
 }
@@ -136,6 +148,9 @@ impl Default for PickupSettings {
             refine: 0,
             max_reruns: 3,
             keep_states: false,
+            margins: true,
+            margin_cap: 5.0,
+            margin_slip: None,
             engine: softgrasp_contact::Settings::default(),
         }
     }
@@ -198,6 +213,10 @@ impl PickupSettings {
         pos(self.step, "step", "m")?;
         pos(self.lift_height, "lift_height", "m")?;
         pos(self.max_strain, "max_strain", "dimensionless")?;
+        pos(self.margin_cap, "margin_cap", "object weights")?;
+        if let Some(s) = self.margin_slip {
+            pos(s, "margin_slip", "m")?;
+        }
         if let Some(h) = self.height {
             pos(h, "height", "m above the table")?;
         }
@@ -836,6 +855,8 @@ pub struct PickupResult {
     pub lift_test_invariants: Invariants,
     /// |Σ finger forces + weight| / weight after the lift (0 = the fingers carry it exactly).
     pub held_residual: Option<f64>,
+    /// Grasp margins of the held object (after a successful lift, when `margins` is on).
+    pub margins: Option<GraspMargins>,
     /// Grip axis (unit), squeeze directions (unit).
     pub axis: [f64; 3],
     /// Squeeze directions of the fingers (unit).
@@ -859,6 +880,24 @@ pub struct PickupResult {
     /// The problem to replay: the failing stage on a breakdown, else the main path.
     #[serde(skip)]
     pub problem: Option<ContactProblem<3>>,
+}
+
+/// How much more than its weight the grip holds (the quasi-static counterpart of the shake
+/// and twist tests of dynamic simulators): from the held state, with the table taken away,
+/// an extra body force is ramped until a finger slips as a whole or the body turns in the
+/// grip. Each test's `margin` is the extra load reached; `passed` means the grip held up to
+/// the cap.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GraspMargins {
+    /// Body force along +x, −x, +y, −y, +z, −z (world frame, z up), distributed as the
+    /// weight is: `margin` in object weights (−z adds weight, +z pulls upward).
+    pub force: Vec<drivers::MarginTest>,
+    /// Twist about the grip axis, both senses ("+twist" right-handed about the axis): the
+    /// body force of a rigid angular acceleration about the axis through the centre of mass
+    /// (zero net force), `margin` in N·m.
+    pub torque: Vec<drivers::MarginTest>,
+    /// Radius of gyration about the grip axis, m (the twist cap is `margin_cap · W · r_g`).
+    pub gyration_radius: f64,
 }
 
 /// An event with the stage it happened in.
@@ -1095,6 +1134,7 @@ fn attempt(
         invariants: Invariants::default(),
         lift_test_invariants: Invariants::default(),
         held_residual: None,
+        margins: None,
         axis: setup.axis,
         directions: setup.directions,
         radius: settings.radius,
@@ -1417,6 +1457,22 @@ fn attempt(
         let w = drivers::total_load(&run.eng);
         let held = run.finger_force(&run.st);
         result.held_residual = Some((held + w).norm() / w.norm());
+        if settings.margins {
+            let (m, broken) = grasp_margins(&run, setup, settings)?;
+            if let Some(script) = broken {
+                result.problem = Some(run.problem(&base, script));
+            }
+            result.margins = Some(m);
+            tell(
+                progress,
+                Progress {
+                    stage: "margins".into(),
+                    depth: travel,
+                    cap: setup.travel_cap,
+                    liftable: setup.weight,
+                },
+            )?;
+        }
         None
     } else {
         match r.status {
@@ -1433,6 +1489,109 @@ fn attempt(
         }
     };
     Ok(Attempt::Done(finish(result, &run, &stage_of_event, reason)))
+}
+
+/// The margin tests of [`GraspMargins`] on the held run; with the script of the first test
+/// that broke down (for the dump).
+fn grasp_margins(
+    run: &Run<3>,
+    setup: &PickupSetup,
+    settings: &PickupSettings,
+) -> Result<(GraspMargins, Option<Vec<Step<3>>>), GraspError> {
+    let load = run.eng.body.load.clone();
+    let x = run.eng.body.positions.clone();
+    // Each node's share of the weight (the reference load is its lumped gravity).
+    let w: Vec<f64> = load
+        .chunks(3)
+        .map(|f| (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt())
+        .collect();
+    let total: f64 = w.iter().sum();
+    let mut c = Vector3::zeros();
+    for (wi, p) in w.iter().zip(&x) {
+        c += p * (*wi / total);
+    }
+    let a = v3(setup.axis);
+    let perp = |p: &Vector3<f64>| {
+        let r = p - c;
+        r - a * r.dot(&a)
+    };
+    let inertia: f64 = w
+        .iter()
+        .zip(&x)
+        .map(|(wi, p)| wi * perp(p).norm_squared())
+        .sum();
+    let r_g = (inertia / total).sqrt();
+    let slip = settings.margin_slip.unwrap_or(0.05 * settings.radius);
+    let mut tests: Vec<(&str, Vec<f64>, f64, bool)> = Vec::new();
+    for (label, e) in [
+        ("+x", Vector3::<f64>::x()),
+        ("-x", -Vector3::x()),
+        ("+y", Vector3::y()),
+        ("-y", -Vector3::y()),
+        ("+z", Vector3::z()),
+        ("-z", -Vector3::z()),
+    ] {
+        let l: Vec<f64> = w
+            .iter()
+            .flat_map(|wi| [wi * e[0], wi * e[1], wi * e[2]])
+            .collect();
+        tests.push((label, l, settings.margin_cap, false));
+    }
+    for (label, sense) in [("+twist", 1.0), ("-twist", -1.0)] {
+        // 1 N·m about the axis per unit β: f_i = w_i (a × r_i) / Σ w_j |r_j⊥|².
+        let l: Vec<f64> = w
+            .iter()
+            .zip(&x)
+            .flat_map(|(wi, p)| {
+                let f = a.cross(&(p - c)) * (sense * wi / inertia);
+                [f[0], f[1], f[2]]
+            })
+            .collect();
+        tests.push((label, l, settings.margin_cap * total * r_g, true));
+    }
+    // The tests are independent copies of the held state: run them in parallel (results in
+    // test order, so they do not depend on the thread count).
+    let run_ref = run;
+    let done: Vec<Result<(drivers::MarginTest, Vec<Step<3>>), GraspError>> = tests
+        .into_par_iter()
+        .map(|(label, load, cap, twist)| {
+            let motion = twist.then_some(slip);
+            let (mut t, script) =
+                drivers::margin_test(run_ref, TABLE, label, load, cap, slip, motion)?;
+            if t.invariants.within_spec().is_err() {
+                // States outside the SPEC §7 invariants are a numerical failure, not a margin.
+                t.outcome = drivers::LiftOutcome::Breakdown {
+                    status: Status::CorrectorFailed {
+                        param: t.margin.unwrap_or(0.0),
+                    },
+                };
+                t.margin = None;
+            }
+            Ok((t, script))
+        })
+        .collect();
+    let mut broken = None;
+    let mut force = Vec::new();
+    let mut torque = Vec::new();
+    for r in done {
+        let (t, script) = r?;
+        if matches!(t.outcome, drivers::LiftOutcome::Breakdown { .. }) && broken.is_none() {
+            broken = Some(script);
+        }
+        if t.load.ends_with("twist") {
+            torque.push(t);
+        } else {
+            force.push(t);
+        }
+    }
+    Ok((
+        GraspMargins {
+            force,
+            torque,
+            gyration_radius: r_g,
+        },
+        broken,
+    ))
 }
 
 fn stage_failure(stage: &str, status: Status) -> FailReason {

@@ -99,8 +99,59 @@ fn every_preset_ends_physically_with_the_invariants() {
             );
             assert!(r.work > 0.0);
             assert!(r.steps.last().unwrap().lift_test.as_ref().unwrap().passed());
+            assert_margins(&r);
         }
     }
+}
+
+/// The grasp margins of a lifted object: every test ends physically within SPEC §7, its
+/// margin lies in [0, cap], and the fingers balance the weight plus the extra load reached
+/// (an extra body force of β weights along e: Σ finger forces = −W (ĝ + β e) to 1e-9; a
+/// twist has no net force).
+fn assert_margins(r: &PickupResult) {
+    let m = r.margins.as_ref().expect("margins after a lift");
+    assert_eq!(m.force.len(), 6);
+    assert_eq!(m.torque.len(), 2);
+    let dirs: [[f64; 3]; 6] = [
+        [1.0, 0.0, 0.0],
+        [-1.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [0.0, -1.0, 0.0],
+        [0.0, 0.0, 1.0],
+        [0.0, 0.0, -1.0],
+    ];
+    let w = r.weight;
+    for (t, e) in m
+        .force
+        .iter()
+        .zip(dirs.iter().map(Some))
+        .chain(m.torque.iter().zip([None, None]))
+    {
+        assert!(
+            !matches!(t.outcome, LiftOutcome::Breakdown { .. }),
+            "{}: margin {}: {:?}",
+            r.object,
+            t.load,
+            t.outcome
+        );
+        if let Err(err) = t.invariants.within_spec() {
+            panic!("{}: margin {}: {err}", r.object, t.load);
+        }
+        let beta = t.margin.unwrap();
+        assert!(beta >= 0.0 && beta <= t.cap * (1.0 + 1e-12), "{t:?}");
+        let extra = e.map(|e| e.map(|x| x * beta * w)).unwrap_or([0.0; 3]);
+        for (d, x) in extra.iter().enumerate() {
+            let load = x - if d == 2 { w } else { 0.0 };
+            assert!(
+                (t.held_force[d] + load).abs() <= 1e-9 * w * (1.0 + beta),
+                "{}: margin {} axis {d}: fingers {:?} vs load {load}",
+                r.object,
+                t.load,
+                t.held_force
+            );
+        }
+    }
+    assert!(m.gyration_radius > 0.0);
 }
 
 /// With a horizontal squeeze, holding the weight W by Coulomb friction at two fingers needs a
@@ -207,6 +258,21 @@ fn mirror_symmetric_grasp_gives_a_mirror_symmetric_result() {
     for s in &r.steps {
         assert_eq!(s.contacts[0], s.contacts[1]);
     }
+    // Pulling the body along +y or −y (along the grip axis, onto one finger or the other)
+    // are mirror images: the same margin.
+    assert_margins(&r);
+    let m = r.margins.as_ref().unwrap();
+    let (py, ny) = (m.force[2].margin.unwrap(), m.force[3].margin.unwrap());
+    assert!((py - ny).abs() <= 1e-6 * py.max(ny), "+y {py} vs −y {ny}");
+    let off = pick(
+        mirrored_box(),
+        &PickupSettings {
+            margins: false,
+            ..box_settings(0.5)
+        },
+    );
+    assert!(off.margins.is_none());
+    assert_eq!(off.squeeze_depth, r.squeeze_depth);
 }
 
 /// An object dropped in a random orientation comes to rest on a facet of its hull that

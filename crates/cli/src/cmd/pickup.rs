@@ -84,6 +84,16 @@ pub struct Args {
     /// first (SPEC §4), then pick it up [off].
     #[arg(long)]
     pub rest_shape: bool,
+    /// Skip the grasp margins after the lift (extra body force along ±x, ±y, ±z and twist
+    /// about the grip axis before the grip fails) [margins on].
+    #[arg(long)]
+    pub no_margins: bool,
+    /// Cap of the margin ramps, object weights (twists: × W × radius of gyration) [5].
+    #[arg(long, allow_negative_numbers = true)]
+    pub margin_cap: Option<f64>,
+    /// Slip (twists: motion of any node) that ends a margin test, m [0.05 × radius].
+    #[arg(long, allow_negative_numbers = true)]
+    pub margin_slip: Option<f64>,
     /// Write the JSON result here.
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -91,7 +101,7 @@ pub struct Args {
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Write the replayable contact problem here (`softgrasp contact replay FILE`): the
-    /// failing stage on a breakdown, else the whole pickup.
+    /// failing stage on a breakdown (of the pickup or of a margin test), else the whole pickup.
     #[arg(long)]
     pub dump: Option<PathBuf>,
 }
@@ -111,6 +121,9 @@ step = 0.0005              # squeeze step per finger, m                  [5e-4]
 max_strain = 0.2           # stop when the strain passes this            [0.2]
 strain_measure = "fingertip" # or "element" (docs/commands/pickup.md)    [fingertip]
 lift_height = 0.005        # m                                           [0.005]
+# margins = false          # grasp margins after the lift                [true]
+# margin_cap = 5.0         # margin ramps up to this many weights        [5]
+# margin_slip = 0.0005     # slip that ends a margin test, m             [0.05 x radius]
 # rest_facet = 0           # stability rank of the resting facet         [keep, else 0]
 # refine = 1               # levels of local refinement near the fingertips [0]
 # rest_shape = true        # the mesh is a sagged scan: recover its gravity-free shape first [false]
@@ -195,6 +208,11 @@ fn settings_from(a: &Args) -> anyhow::Result<PickupSettings> {
     if a.rest_shape {
         s.rest_shape = true;
     }
+    if a.no_margins {
+        s.margins = false;
+    }
+    set!(s.margin_cap, a.margin_cap);
+    set_opt!(s.margin_slip, a.margin_slip);
     s.keep_states = a.out.is_some();
     s.validate()?;
     Ok(s)
@@ -258,6 +276,14 @@ pub fn run(a: Args, ctx: &Ctx) -> anyhow::Result<ExitCode> {
     } else if matches!(res.reason, Some(pickup::FailReason::SolverBreakdown { .. })) {
         ctx.say("rerun with --dump FILE to keep the failing stage for `softgrasp contact replay`");
     }
+    if res
+        .margins
+        .as_ref()
+        .is_some_and(|m| m.force.iter().chain(&m.torque).any(|t| t.margin.is_none()))
+        && a.dump.is_none()
+    {
+        ctx.say("a margin test broke down: rerun with --dump FILE to keep it for `softgrasp contact replay`");
+    }
     let env = softgrasp::report::Envelope::new("pickup", &settings, &res)
         .with_timing("setup_s", t_setup)
         .with_timing("time_s", secs);
@@ -282,6 +308,9 @@ fn summarize(res: &PickupResult, setup: &PickupSetup, ctx: &Ctx) {
                 }
                 softgrasp::grasp::drivers::LiftOutcome::CannotHold { would } => {
                     format!("cannot hold ({would:?})")
+                }
+                softgrasp::grasp::drivers::LiftOutcome::Slid { slip } => {
+                    format!("slid {:.2} mm", 1e3 * slip)
                 }
                 softgrasp::grasp::drivers::LiftOutcome::Breakdown { status } => {
                     format!("SOLVER BREAKDOWN {status:?}")
@@ -311,6 +340,33 @@ fn summarize(res: &PickupResult, setup: &PickupSetup, ctx: &Ctx) {
             res.time_s
         )),
         Some(r) => ctx.say(format!("FAIL {}: {}", r.name(), describe(r))),
+    }
+    if let Some(m) = &res.margins {
+        let line = |t: &softgrasp::grasp::drivers::MarginTest, unit: &str| {
+            use softgrasp::grasp::drivers::LiftOutcome::*;
+            let v = t.margin.map(|b| format!("{b:.3e} {unit}"));
+            match (&t.outcome, v) {
+                (Passed, Some(v)) => format!("{} ≥ {v} (held to the cap)", t.load),
+                (GrossSlip { finger }, Some(v)) => {
+                    format!("{} {v} (finger {} slips)", t.load, finger + 1)
+                }
+                (CannotHold { would }, Some(v)) => format!("{} {v} (would {would:?})", t.load),
+                (Slid { slip }, Some(v)) => {
+                    format!("{} {v} (slid {:.2} mm in the grip)", t.load, 1e3 * slip)
+                }
+                (o, _) => format!("{} SOLVER BREAKDOWN {o:?} (not a margin)", t.load),
+            }
+        };
+        let force: Vec<String> = m.force.iter().map(|t| line(t, "W")).collect();
+        let torque: Vec<String> = m.torque.iter().map(|t| line(t, "N·m")).collect();
+        ctx.say(format!(
+            "grasp margins, extra load held before the grip fails: {}",
+            force.join(", ")
+        ));
+        ctx.say(format!(
+            "  twist about the grip axis: {}",
+            torque.join(", ")
+        ));
     }
     ctx.say(format!(
         "events A {} B {} C {} D {}; invariants: equilibrium {:.1e}, cone {:.1e}, penetration {:.1e} m, energy {:.1e}",

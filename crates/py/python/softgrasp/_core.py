@@ -739,6 +739,9 @@ def pickup(
     rest_shape: Optional[bool] = None,
     refine: Optional[int] = None,
     max_reruns: Optional[int] = None,
+    margins: Optional[bool] = None,
+    margin_cap: Optional[float] = None,
+    margin_slip: Optional[float] = None,
     engine: Optional[Dict[str, Any]] = None,
     keep_states: bool = True,
     raise_on_breakdown: bool = True,
@@ -774,6 +777,10 @@ def pickup(
         lift_test_factor [1], candidate_margin (m) [0.3 R + 2 mean boundary edges],
             rest_shape: recover the gravity-free shape first [False], refine: levels of
             local refinement under the fingertips [0], max_reruns [3].
+        margins: grasp margins after the lift (``result.margins``: extra body force along
+            ±x, ±y, ±z in object weights, twist about the grip axis in N·m) [True];
+            margin_cap: their ramps' cap, object weights [5]; margin_slip: slip that ends
+            a margin test, m [0.05 R].
         engine: contact-engine settings (docs/contact.md) [defaults].
         keep_states: keep a snapshot after every stage (``snapshots``, ``to_meshio``) [True].
         raise_on_breakdown: raise :class:`SolverError` (with ``.result``) when the engine

@@ -1,0 +1,191 @@
+//! A full-length extra load on the whole body ([`Engine::set_body_load`]): condensed onto
+//! the candidates with its interior couplings, so displacements, strain energy, load work and
+//! residuals are those of the full model.
+mod support;
+use support::*;
+
+use softgrasp_contact::{Engine, Obstacle, Role, Settings, Shape, Stage, State, Status};
+use softgrasp_fem::Material;
+
+fn table(mu: f64) -> Obstacle<3> {
+    Obstacle {
+        name: "table".into(),
+        shape: Shape::Plane {
+            point: v3(0.0, 0.0, 0.0),
+            normal: v3(0.0, 0.0, 1.0),
+        },
+        friction: mu,
+        role: Role::Table,
+    }
+}
+
+/// A floating 4 × 4 × 2 cm block on four corner feet, gravity along −z.
+fn block(mu: f64) -> Engine<3> {
+    let xs: Vec<f64> = (0..=4).map(|i| 0.01 * i as f64).collect();
+    let zs: Vec<f64> = (0..=2).map(|i| 0.01 * i as f64).collect();
+    let mut mesh = box_tets(&xs, &xs, &zs);
+    for p in mesh.nodes.iter_mut() {
+        let corner = (p[0] == 0.0 || p[0] == 0.04) && (p[1] == 0.0 || p[1] == 0.04);
+        if p[2] == 0.0 && !corner {
+            p[2] = 0.001;
+        }
+    }
+    let mat = Material::new(1e6, 0.3, 1000.0).unwrap();
+    let body = body_from_mesh(
+        &mesh,
+        &mat,
+        [0.0, 0.0, -9.8],
+        |_| [false; 3],
+        |x| x[2] <= 0.001,
+    );
+    Engine::new(
+        body.condense().unwrap(),
+        vec![table(mu)],
+        Settings::default(),
+    )
+    .unwrap()
+}
+
+fn ramp_extra(length: f64) -> Stage<3> {
+    Stage {
+        length,
+        velocity: vec![],
+        load_rate: 0.0,
+        extra_rate: 1.0,
+        stop_on_gross_slip: vec![],
+        stop_on_slip: None,
+        stop_on_motion: None,
+    }
+}
+
+/// `½ uᵀ K u` straight from the full stiffness and the recovered displacement.
+fn direct_strain_energy(eng: &Engine<3>, st: &State<3>) -> f64 {
+    let u = eng.full_displacement(st);
+    let k = eng.body.stiffness.as_ref();
+    let cp = k.symbolic().col_ptr();
+    let ri = k.symbolic().row_idx();
+    let v = k.val();
+    let mut e = 0.0;
+    for j in 0..u.len() {
+        for p in cp[j]..cp[j + 1] {
+            e += 0.5 * u[ri[p]] * v[p] * u[j];
+        }
+    }
+    e
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    (a - b).abs() / a.abs().max(b.abs()).max(1e-300)
+}
+
+/// Gravity applied as a body load and ramped by β is the reference load ramped by λ: same
+/// forces, displacements and strain energy, and the energy balance holds with the interior
+/// coupling κ_ee.
+#[test]
+fn gravity_as_a_body_load_equals_the_load_factor_path() {
+    let eng = block(0.5);
+    let mut by_lambda = eng.initial_state();
+    eng.reset_energy(&mut by_lambda);
+    let r = eng.run_stage(&mut by_lambda, &Stage::load(1.0));
+    assert_eq!(r.status, Status::Completed);
+
+    let mut by_beta = eng.initial_state();
+    let g = eng.body.load.clone();
+    eng.set_body_load(&mut by_beta, &g).unwrap();
+    eng.reset_energy(&mut by_beta);
+    let r2 = eng.run_stage(&mut by_beta, &ramp_extra(1.0));
+    assert_eq!(r2.status, Status::Completed);
+    assert_invariants(&r2.worst, "body-load ramp");
+    assert!((by_beta.extra_factor - 1.0).abs() < 1e-12);
+
+    let fs = by_lambda
+        .contacts
+        .iter()
+        .fold(0.0f64, |m, c| m.max(c.force.amax()));
+    for (a, b) in by_lambda.contacts.iter().zip(&by_beta.contacts) {
+        assert_eq!(a.mode, b.mode);
+        assert!((a.force - b.force).amax() <= 1e-9 * fs);
+    }
+    let ua = eng.full_displacement(&by_lambda);
+    let ub = eng.full_displacement(&by_beta);
+    let umax = ua.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let du = ua
+        .iter()
+        .zip(&ub)
+        .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+    assert!(
+        du <= 1e-9 * umax,
+        "displacements differ by {du:e} of {umax:e}"
+    );
+    let (ea, eb) = (eng.strain_energy(&by_lambda), eng.strain_energy(&by_beta));
+    assert!(rel(ea, eb) < 1e-9, "strain energy {ea:e} vs {eb:e}");
+    assert!(rel(eb, direct_strain_energy(&eng, &by_beta)) < 1e-9);
+    assert!(eng.full_residual(&by_beta) < 1e-9);
+}
+
+/// A sideways body load on the settled block (gravity at λ = 1, the pull ramped by β): the
+/// table carries weight and pull (resultant 1e-9), the strain energy from condensed data
+/// (with the cross coupling κ_fe) equals ½ uᵀ K u of the full model, and the energy balance
+/// holds; beyond μ the block slides away.
+#[test]
+fn a_sideways_body_pull_is_carried_by_the_table_until_it_slides() {
+    let eng = block(0.5);
+    let mut st = eng.initial_state();
+    eng.reset_energy(&mut st);
+    assert_eq!(
+        eng.run_stage(&mut st, &Stage::load(1.0)).status,
+        Status::Completed
+    );
+    // Per unit β: 0.3 of each node's weight along +x (a body force, not a nodal pull).
+    let pull: Vec<f64> = eng
+        .body
+        .load
+        .chunks(3)
+        .flat_map(|f| [0.3 * f[2].abs(), 0.0, 0.0])
+        .collect();
+    eng.set_body_load(&mut st, &pull).unwrap();
+    let r = eng.run_stage(&mut st, &ramp_extra(1.0));
+    assert_eq!(r.status, Status::Completed, "{:?}", r.status);
+    assert_invariants(&r.worst, "sideways pull");
+    let weight: f64 = eng.body.load.iter().skip(2).step_by(3).sum();
+    let f = eng.obstacle_force(&st, 0);
+    assert!(
+        (f[0] + 0.3 * weight.abs()).abs() <= 1e-9 * weight.abs(),
+        "{f:?}"
+    );
+    assert!((f[2] + weight).abs() <= 1e-9 * weight.abs(), "{f:?}");
+    let e = eng.strain_energy(&st);
+    assert!(rel(e, direct_strain_energy(&eng, &st)) < 1e-9);
+    assert!(eng.full_residual(&st) < 1e-9);
+    // Pull on to 0.8 of the weight: past μ = 0.5 the block slides (a physical outcome).
+    let r = eng.run_stage(&mut st, &ramp_extra(1.7));
+    assert!(
+        matches!(r.status, Status::Unsupported { .. }),
+        "{:?}",
+        r.status
+    );
+    let beta = st.extra_factor;
+    assert!(
+        (beta * 0.3 - 0.5).abs() < 1e-6,
+        "slides at a pull of {} weights, μ = 0.5",
+        beta * 0.3
+    );
+}
+
+/// A body load cannot replace an extra load that acts; the step checks its length.
+#[test]
+fn a_body_load_is_checked() {
+    let eng = block(0.5);
+    let mut st = eng.initial_state();
+    let e = eng.set_body_load(&mut st, &[1.0, 2.0]).unwrap_err();
+    assert!(e.to_string().contains("length"), "{e}");
+    let mut bad = eng.body.load.clone();
+    bad[4] = f64::NAN;
+    let e = eng.set_body_load(&mut st, &bad).unwrap_err();
+    assert!(e.to_string().contains("entry 4"), "{e}");
+    let g = eng.body.load.clone();
+    eng.set_body_load(&mut st, &g).unwrap();
+    st.extra_factor = 0.5;
+    let e = eng.set_body_load(&mut st, &g).unwrap_err();
+    assert!(e.to_string().contains("extra load acts"), "{e}");
+}
