@@ -15,11 +15,22 @@ pub fn solve_gravity(
     fixed_nodes: &[usize],
     settings: &RestShapeSettings,
 ) -> Result<Vec<[f64; 3]>, RestShapeError> {
+    Ok(solve_gravity_info(rest, observed, material, fixed_nodes, settings)?.0)
+}
+
+/// [`solve_gravity`] with the CG iterations of the solve (`None` on the direct path).
+pub(crate) fn solve_gravity_info(
+    rest: &TetMesh,
+    observed: &TetMesh,
+    material: &Material,
+    fixed_nodes: &[usize],
+    settings: &RestShapeSettings,
+) -> Result<(Vec<[f64; 3]>, Option<usize>), RestShapeError> {
     let load_mesh = match settings.load {
         GravityLoad::Observed => observed,
         GravityLoad::Reference => rest,
     };
-    displacement_under_gravity_with(
+    displacement_info(
         rest,
         load_mesh,
         material,
@@ -59,6 +70,18 @@ pub fn displacement_under_gravity_with(
     g: [f64; 3],
     method: softgrasp_fem::iterative::LinearSolver,
 ) -> Result<Vec<[f64; 3]>, RestShapeError> {
+    Ok(displacement_info(rest, load_mesh, material, fixed_nodes, g, method)?.0)
+}
+
+/// [`displacement_under_gravity_with`] with the CG iterations (`None` on the direct path).
+fn displacement_info(
+    rest: &TetMesh,
+    load_mesh: &TetMesh,
+    material: &Material,
+    fixed_nodes: &[usize],
+    g: [f64; 3],
+    method: softgrasp_fem::iterative::LinearSolver,
+) -> Result<(Vec<[f64; 3]>, Option<usize>), RestShapeError> {
     use softgrasp_fem::iterative::{
         CgSettings, IterativeSystem, LinearSolverSettings, SolveMethod,
     };
@@ -68,13 +91,16 @@ pub fn displacement_under_gravity_with(
     let mut fixed = FixedDofs::for_mesh(rest);
     fixed.fix_nodes(fixed_nodes)?;
     let free = fixed.num_dofs() - fixed.num_fixed();
-    let u = match LinearSolverSettings::with_method(method).resolve(free) {
-        SolveMethod::Direct => ReducedSystem::new(&k, &fixed)?.solve(&g)?,
+    let (u, iterations) = match LinearSolverSettings::with_method(method).resolve(free) {
+        SolveMethod::Direct => (ReducedSystem::new(&k, &fixed)?.solve(&g)?, None),
         SolveMethod::Cg => {
-            IterativeSystem::new(&k, &fixed, &CgSettings::default())?
-                .solve(&g)?
-                .0
+            let (u, info) =
+                IterativeSystem::new(&k, &fixed, &CgSettings::default())?.solve(&g)?;
+            (u, Some(info.iterations))
         }
     };
-    Ok(u.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect())
+    Ok((
+        u.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
+        iterations,
+    ))
 }

@@ -37,7 +37,9 @@ mod system;
 
 pub use analysis::{AnalysisReport, ConvergenceAnalysis, NormBound, NormBounds};
 pub use error::RestShapeError;
-pub use result::{ForwardCheck, IterationRecord, RestShapeResult, Status, Timings};
+pub use result::{
+    ForwardCheck, IterationRecord, LinearSolveStats, RestShapeResult, Status, Timings,
+};
 pub use settings::{Damping, GravityLoad, NewtonLinearSolver, RestShapeSettings, SolverKind};
 pub use solve::{check_inputs, forward_check, recover};
 

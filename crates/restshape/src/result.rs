@@ -87,6 +87,29 @@ pub struct Timings {
     pub verification: f64,
 }
 
+/// Counts of the linear solves of one recovery (all phases: setup check, analysis, iterations,
+/// in-loop checks and the forward check), so that a run at scale says what its linear algebra
+/// did.
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct LinearSolveStats {
+    /// Matrices K(P) prepared for solving: numeric Cholesky factorizations (direct path) or
+    /// multigrid hierarchies (CG path); the forward check's own one not included.
+    pub factorizations: usize,
+    /// CG solves with K(P) (0 on the direct path).
+    pub cg_solves: usize,
+    /// CG iterations summed over those solves.
+    pub cg_iterations: usize,
+    /// Most CG iterations of one solve.
+    pub cg_max_iterations: usize,
+    /// GMRES solves of the Newton steps.
+    pub gmres_solves: usize,
+    /// GMRES iterations (Jacobian products) summed over those solves.
+    pub gmres_iterations: usize,
+    /// CG iterations of the forward check's FEM solve (`None`: direct, or not run).
+    pub forward_check_cg_iterations: Option<usize>,
+}
+
 /// The outcome of a gravity-free shape recovery.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct RestShapeResult {
@@ -117,6 +140,9 @@ pub struct RestShapeResult {
     pub newton_lu_fallbacks: usize,
     /// The linear solver that ran for the solves with K(P): `direct` or `cg`.
     pub linear_solver: softgrasp_fem::iterative::LinearSolver,
+    /// What the linear solves did (counts).
+    #[serde(default)]
+    pub linear_stats: LinearSolveStats,
     /// Timings.
     #[serde(skip)]
     pub timings: Timings,

@@ -175,13 +175,21 @@ pub fn recover(
 
     let rest = sys.positions(&run.delta);
     let t3 = Instant::now();
+    let mut forward_cg = None;
     let verification = if sys.first_inverted(&rest).is_some() {
         None
     } else if run.status.converged() {
-        Some(forward_check(observed, material, &fixed, &rest, settings)?)
+        let (v, it) = forward_check_info(observed, material, &fixed, &rest, settings)?;
+        forward_cg = it;
+        Some(v)
     } else {
         // a failed run's last iterate may be too distorted for the FEM layer: report what it gives
-        forward_check(observed, material, &fixed, &rest, settings).ok()
+        forward_check_info(observed, material, &fixed, &rest, settings)
+            .ok()
+            .map(|(v, it)| {
+                forward_cg = it;
+                v
+            })
     };
     timings.verification = t3.elapsed().as_secs_f64();
     if run.status.converged() && !verification.as_ref().is_some_and(|v| v.passed) {
@@ -213,6 +221,10 @@ pub fn recover(
         .chunks_exact(3)
         .map(|c| [c[0], c[1], c[2]])
         .collect();
+    let linear_stats = crate::LinearSolveStats {
+        forward_check_cg_iterations: forward_cg,
+        ..sys.counters.stats()
+    };
     Ok(RestShapeResult {
         status: run.status,
         solver: settings.solver,
@@ -231,6 +243,7 @@ pub fn recover(
         } else {
             softgrasp_fem::iterative::LinearSolver::Direct
         },
+        linear_stats,
         timings,
     })
 }
@@ -432,7 +445,10 @@ pub(crate) fn newton(sys: &System, settings: &RestShapeSettings) -> Result<Run, 
         if krylov {
             if let Some(ch) = sys.cholesky(&kv)? {
                 let apply = |v: &[f64]| sys.matvec(&jv, v);
-                d_delta = crate::system::gmres(&apply, &ch, &res, 1e-12, 60, 300).map(|(d, _)| d);
+                d_delta = crate::system::gmres(&apply, &ch, &res, 1e-12, 60, 300).map(|(d, it)| {
+                    sys.counters.add_gmres(it);
+                    d
+                });
             }
         }
         if krylov && d_delta.is_none() {
@@ -546,11 +562,23 @@ pub fn forward_check(
     rest_nodes: &[[f64; 3]],
     settings: &RestShapeSettings,
 ) -> Result<ForwardCheck, RestShapeError> {
+    Ok(forward_check_info(observed, material, fixed_nodes, rest_nodes, settings)?.0)
+}
+
+/// [`forward_check`] with the CG iterations of its solve (`None` on the direct path).
+fn forward_check_info(
+    observed: &TetMesh,
+    material: &Material,
+    fixed_nodes: &[usize],
+    rest_nodes: &[[f64; 3]],
+    settings: &RestShapeSettings,
+) -> Result<(ForwardCheck, Option<usize>), RestShapeError> {
     let rest_mesh = TetMesh {
         nodes: rest_nodes.to_vec(),
         tets: observed.tets.clone(),
     };
-    let u = crate::forward::solve_gravity(&rest_mesh, observed, material, fixed_nodes, settings)?;
+    let (u, cg_iterations) =
+        crate::forward::solve_gravity_info(&rest_mesh, observed, material, fixed_nodes, settings)?;
     let mut err2 = 0.0;
     let mut d2 = 0.0;
     let mut max_abs = 0.0f64;
@@ -566,9 +594,12 @@ pub fn forward_check(
         max_abs = max_abs.max(e.sqrt());
     }
     let relative_error = rel(err2.sqrt(), d2.sqrt());
-    Ok(ForwardCheck {
-        relative_error,
-        max_abs_error: max_abs,
-        passed: relative_error <= settings.verify_tol,
-    })
+    Ok((
+        ForwardCheck {
+            relative_error,
+            max_abs_error: max_abs,
+            passed: relative_error <= settings.verify_tol,
+        },
+        cg_iterations,
+    ))
 }

@@ -15,6 +15,9 @@ use rayon::prelude::*;
 use softgrasp_fem::Material;
 use softgrasp_mesh::TetMesh;
 
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Arc;
+
 const NONE: usize = usize::MAX;
 const CHUNK: usize = 4096;
 
@@ -48,6 +51,49 @@ pub(crate) struct System<'a> {
     sym_lu: std::sync::OnceLock<SymbolicLu<usize>>,
     /// Set: solves with K go through CG + AMG (node blocks, rigid-body near-null space).
     cg: Option<CgContext>,
+    /// Counts of the linear solves (shared with the solvers built from this system).
+    pub counters: Arc<Counters>,
+}
+
+/// Counts of the linear solves, kept while the recovery runs (atomics: the solvers are
+/// shared by reference).
+#[derive(Default)]
+pub(crate) struct Counters {
+    factorizations: AtomicUsize,
+    cg_solves: AtomicUsize,
+    cg_iterations: AtomicUsize,
+    cg_max_iterations: AtomicUsize,
+    gmres_solves: AtomicUsize,
+    gmres_iterations: AtomicUsize,
+}
+
+impl Counters {
+    fn add_cg(&self, iterations: usize) {
+        self.cg_solves.fetch_add(1, Ordering::Relaxed);
+        self.cg_iterations.fetch_add(iterations, Ordering::Relaxed);
+        self.cg_max_iterations
+            .fetch_max(iterations, Ordering::Relaxed);
+    }
+
+    /// One GMRES solve of `iterations` Jacobian products.
+    pub fn add_gmres(&self, iterations: usize) {
+        self.gmres_solves.fetch_add(1, Ordering::Relaxed);
+        self.gmres_iterations
+            .fetch_add(iterations, Ordering::Relaxed);
+    }
+
+    /// The counts so far (the forward check's left unset).
+    pub fn stats(&self) -> crate::LinearSolveStats {
+        crate::LinearSolveStats {
+            factorizations: self.factorizations.load(Ordering::Relaxed),
+            cg_solves: self.cg_solves.load(Ordering::Relaxed),
+            cg_iterations: self.cg_iterations.load(Ordering::Relaxed),
+            cg_max_iterations: self.cg_max_iterations.load(Ordering::Relaxed),
+            gmres_solves: self.gmres_solves.load(Ordering::Relaxed),
+            gmres_iterations: self.gmres_iterations.load(Ordering::Relaxed),
+            forward_check_cg_iterations: None,
+        }
+    }
 }
 
 /// What the multigrid needs besides K: 3×3 node blocks and the rigid-body modes at the free
@@ -145,6 +191,7 @@ impl<'a> System<'a> {
             sym_llt: None,
             sym_lu: std::sync::OnceLock::new(),
             cg: None,
+            counters: Arc::default(),
         };
         sys.g_observed = sys.lumped_gravity(&mesh.nodes);
         if nf > 0 {
@@ -505,6 +552,7 @@ impl<'a> System<'a> {
     /// multigrid hierarchy of K for CG. `None` when K is not positive definite (for CG: when
     /// the hierarchy finds it singular).
     pub fn cholesky(&self, k_values: &[f64]) -> Result<Option<Chol>, RestShapeError> {
+        self.counters.factorizations.fetch_add(1, Ordering::Relaxed);
         if let Some(cg) = &self.cg {
             use softgrasp_fem::iterative::amg::{AmgHierarchy, AmgSettings};
             use softgrasp_fem::iterative::csr::CsrMatrix;
@@ -525,7 +573,11 @@ impl<'a> System<'a> {
                 cg.modes,
                 &AmgSettings::default(),
             ) {
-                Ok(amg) => Ok(Some(Chol::Cg(Box::new(CgK { a, amg })))),
+                Ok(amg) => Ok(Some(Chol::Cg(Box::new(CgK {
+                    a,
+                    amg,
+                    counters: Arc::clone(&self.counters),
+                })))),
                 Err(softgrasp_fem::FemError::Singular { .. }) => Ok(None),
                 Err(e) => Err(e.into()),
             };
@@ -573,6 +625,7 @@ pub(crate) enum Chol {
 pub(crate) struct CgK {
     a: softgrasp_fem::iterative::csr::CsrMatrix,
     amg: softgrasp_fem::iterative::amg::AmgHierarchy,
+    counters: Arc<Counters>,
 }
 
 impl Chol {
@@ -587,7 +640,7 @@ impl Chol {
             }
             Chol::Cg(c) => {
                 let mut x = vec![0.0; rhs.len()];
-                softgrasp_fem::iterative::pcg(
+                let info = softgrasp_fem::iterative::pcg(
                     &c.a,
                     rhs,
                     &mut x,
@@ -599,6 +652,7 @@ impl Chol {
                     1e-10,
                     2000,
                 )?;
+                c.counters.add_cg(info.iterations);
                 Ok(x)
             }
         }
@@ -737,3 +791,4 @@ pub(crate) fn gmres(
     let res: Vec<f64> = b.iter().zip(&jx).map(|(a, c)| a - c).collect();
     (norm(&prec.precondition(&res).ok()?) <= rtol * bnorm).then_some((x, total))
 }
+

@@ -626,3 +626,48 @@ fn cg_test_block() -> (TetMesh, Vec<usize>) {
     let fixed = bottom(&mesh);
     (mesh, fixed)
 }
+
+/// The result's linear-solve counts say what ran: no CG on the direct path, one CG solve per
+/// fixed-point iteration (plus the first) on the CG path, one GMRES solve per Newton step, and
+/// the forward check's CG iterations only on the CG path.
+#[test]
+fn linear_solve_stats_count_what_ran() {
+    use softgrasp_fem::iterative::LinearSolver;
+    use softgrasp_restshape::SolverKind;
+    let (mesh, fixed) = cg_test_block();
+    let run = |solver: SolverKind, ls: LinearSolver| {
+        let s = RestShapeSettings {
+            solver,
+            linear_solver: ls,
+            analysis: false,
+            jacobian_estimate: false,
+            ..Default::default()
+        };
+        let r = recover(&mesh, &gel(), &fixed, &s).unwrap();
+        assert!(r.status.converged(), "{solver:?} {ls:?}");
+        r
+    };
+    for solver in [SolverKind::Newton, SolverKind::FixedPoint] {
+        let d = run(solver, LinearSolver::Direct).linear_stats;
+        assert_eq!((d.cg_solves, d.cg_iterations, d.cg_max_iterations), (0, 0, 0));
+        assert_eq!(d.forward_check_cg_iterations, None);
+        let c = run(solver, LinearSolver::Cg);
+        let s = &c.linear_stats;
+        assert!(s.cg_solves >= 1 && s.cg_iterations >= s.cg_solves, "{s:?}");
+        assert!(s.cg_max_iterations >= 1 && s.cg_max_iterations <= s.cg_iterations);
+        assert!(s.forward_check_cg_iterations.is_some_and(|i| i >= 1), "{s:?}");
+        match solver {
+            SolverKind::FixedPoint => {
+                // β at Δ⁰, then one per iteration; K checked on P̃, then factorized per iterate
+                assert_eq!(s.cg_solves, c.iterations + 1, "{s:?}");
+                assert_eq!(s.factorizations, c.iterations + 2, "{s:?}");
+                assert_eq!((s.gmres_solves, s.gmres_iterations), (0, 0));
+            }
+            SolverKind::Newton => {
+                assert!(s.gmres_solves >= c.iterations, "{s:?}");
+                assert!(s.gmres_iterations >= s.gmres_solves, "{s:?}");
+                assert!(d.gmres_solves >= 1, "{d:?}");
+            }
+        }
+    }
+}
