@@ -47,7 +47,9 @@ pub(crate) struct System<'a> {
     elem_rank: Vec<[u32; 16]>,
     /// Observed-shape gravity (full, 3n).
     g_observed: Vec<f64>,
-    sym_llt: Option<SymbolicLlt<usize>>,
+    /// Symbolic Cholesky analysis, computed on the first direct factorization (never on the CG
+    /// path, where at 1M tets it would cost time and memory for nothing).
+    sym_llt: std::sync::OnceLock<SymbolicLlt<usize>>,
     sym_lu: std::sync::OnceLock<SymbolicLu<usize>>,
     /// Set: solves with K go through CG + AMG (node blocks, rigid-body near-null space).
     cg: Option<CgContext>,
@@ -188,21 +190,12 @@ impl<'a> System<'a> {
             row_idx,
             elem_rank,
             g_observed: Vec::new(),
-            sym_llt: None,
+            sym_llt: std::sync::OnceLock::new(),
             sym_lu: std::sync::OnceLock::new(),
             cg: None,
             counters: Arc::default(),
         };
         sys.g_observed = sys.lumped_gravity(&mesh.nodes);
-        if nf > 0 {
-            sys.sym_llt = Some(
-                SymbolicLlt::try_new(sys.symbolic(), Side::Lower).map_err(|e| {
-                    RestShapeError::Factorization {
-                        reason: format!("{e:?}"),
-                    }
-                })?,
-            );
-        }
         Ok(sys)
     }
 
@@ -582,7 +575,18 @@ impl<'a> System<'a> {
                 Err(e) => Err(e.into()),
             };
         }
-        let sym = self.sym_llt.clone().ok_or(RestShapeError::AllFixed)?;
+        if self.n_free_nodes == 0 {
+            return Err(RestShapeError::AllFixed);
+        }
+        if self.sym_llt.get().is_none() {
+            let s = SymbolicLlt::try_new(self.symbolic(), Side::Lower).map_err(|e| {
+                RestShapeError::Factorization {
+                    reason: format!("{e:?}"),
+                }
+            })?;
+            let _ = self.sym_llt.set(s);
+        }
+        let sym = self.sym_llt.get().expect("set above").clone();
         match Llt::try_new_with_symbolic(sym, self.mat(k_values), Side::Lower) {
             Ok(l) => Ok(Some(Chol::Direct(l))),
             Err(faer::sparse::linalg::LltError::Numeric(_)) => Ok(None),
@@ -792,3 +796,34 @@ pub(crate) fn gmres(
     (norm(&prec.precondition(&res).ok()?) <= rtol * bnorm).then_some((x, total))
 }
 
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use softgrasp_mesh::generate::{Primitive, Size};
+
+    /// The symbolic Cholesky analysis is computed on the first direct factorization only: the
+    /// CG path never pays for it (at 1M tets it is a large part of the setup).
+    #[test]
+    fn symbolic_cholesky_only_on_the_direct_path() {
+        let mesh = Primitive::Box {
+            size: [0.05, 0.04, 0.03],
+        }
+        .mesh(Size::Edge(0.01))
+        .unwrap();
+        let zmin = mesh.nodes.iter().map(|p| p[2]).fold(f64::INFINITY, f64::min);
+        let fixed: Vec<usize> = (0..mesh.nodes.len())
+            .filter(|&i| mesh.nodes[i][2] <= zmin + 1e-12)
+            .collect();
+        let mat = Material::new(3e3, 0.4, 960.0).unwrap();
+        let observed = GravityLoad::Observed;
+        let mut cg = System::new(&mesh, &mat, &fixed, [0.0, 0.0, -9.8], observed).unwrap();
+        cg.use_cg(&fixed).unwrap();
+        let k = cg.assemble_k(&mesh.nodes).unwrap();
+        assert!(matches!(cg.cholesky(&k).unwrap(), Some(Chol::Cg(_))));
+        assert!(cg.sym_llt.get().is_none());
+        let direct = System::new(&mesh, &mat, &fixed, [0.0, 0.0, -9.8], observed).unwrap();
+        assert!(direct.sym_llt.get().is_none());
+        assert!(matches!(direct.cholesky(&k).unwrap(), Some(Chol::Direct(_))));
+        assert!(direct.sym_llt.get().is_some());
+    }
+}
