@@ -159,8 +159,7 @@ fn main() {
                 ),
                 _ => unreachable!("checked"),
             };
-            let (r, w, c, peak) =
-                timed(|| recover(&mesh, &mat, &bottom, &settings).expect(case));
+            let (r, w, c, peak) = timed(|| recover(&mesh, &mat, &bottom, &settings).expect(case));
             let name = match r.damping {
                 Some(rs) if case == "r-star" => format!(
                     "fixed point r* = {rs:.4} (incl. analysis, wall {:.3} s)",

@@ -94,8 +94,7 @@ fn displacement_info(
     let (u, iterations) = match LinearSolverSettings::with_method(method).resolve(free) {
         SolveMethod::Direct => (ReducedSystem::new(&k, &fixed)?.solve(&g)?, None),
         SolveMethod::Cg => {
-            let (u, info) =
-                IterativeSystem::new(&k, &fixed, &CgSettings::default())?.solve(&g)?;
+            let (u, info) = IterativeSystem::new(&k, &fixed, &CgSettings::default())?.solve(&g)?;
             (u, Some(info.iterations))
         }
     };

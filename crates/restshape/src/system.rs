@@ -810,7 +810,11 @@ mod tests {
         }
         .mesh(Size::Edge(0.01))
         .unwrap();
-        let zmin = mesh.nodes.iter().map(|p| p[2]).fold(f64::INFINITY, f64::min);
+        let zmin = mesh
+            .nodes
+            .iter()
+            .map(|p| p[2])
+            .fold(f64::INFINITY, f64::min);
         let fixed: Vec<usize> = (0..mesh.nodes.len())
             .filter(|&i| mesh.nodes[i][2] <= zmin + 1e-12)
             .collect();
@@ -823,7 +827,10 @@ mod tests {
         assert!(cg.sym_llt.get().is_none());
         let direct = System::new(&mesh, &mat, &fixed, [0.0, 0.0, -9.8], observed).unwrap();
         assert!(direct.sym_llt.get().is_none());
-        assert!(matches!(direct.cholesky(&k).unwrap(), Some(Chol::Direct(_))));
+        assert!(matches!(
+            direct.cholesky(&k).unwrap(),
+            Some(Chol::Direct(_))
+        ));
         assert!(direct.sym_llt.get().is_some());
     }
 }

@@ -649,13 +649,19 @@ fn linear_solve_stats_count_what_ran() {
     };
     for solver in [SolverKind::Newton, SolverKind::FixedPoint] {
         let d = run(solver, LinearSolver::Direct).linear_stats;
-        assert_eq!((d.cg_solves, d.cg_iterations, d.cg_max_iterations), (0, 0, 0));
+        assert_eq!(
+            (d.cg_solves, d.cg_iterations, d.cg_max_iterations),
+            (0, 0, 0)
+        );
         assert_eq!(d.forward_check_cg_iterations, None);
         let c = run(solver, LinearSolver::Cg);
         let s = &c.linear_stats;
         assert!(s.cg_solves >= 1 && s.cg_iterations >= s.cg_solves, "{s:?}");
         assert!(s.cg_max_iterations >= 1 && s.cg_max_iterations <= s.cg_iterations);
-        assert!(s.forward_check_cg_iterations.is_some_and(|i| i >= 1), "{s:?}");
+        assert!(
+            s.forward_check_cg_iterations.is_some_and(|i| i >= 1),
+            "{s:?}"
+        );
         match solver {
             SolverKind::FixedPoint => {
                 // β at Δ⁰, then one per iteration; K checked on P̃, then factorized per iterate
