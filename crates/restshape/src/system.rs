@@ -15,6 +15,9 @@ use rayon::prelude::*;
 use softgrasp_fem::Material;
 use softgrasp_mesh::TetMesh;
 
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Arc;
+
 const NONE: usize = usize::MAX;
 const CHUNK: usize = 4096;
 
@@ -44,10 +47,55 @@ pub(crate) struct System<'a> {
     elem_rank: Vec<[u32; 16]>,
     /// Observed-shape gravity (full, 3n).
     g_observed: Vec<f64>,
-    sym_llt: Option<SymbolicLlt<usize>>,
+    /// Symbolic Cholesky analysis, computed on the first direct factorization (never on the CG
+    /// path, where at 1M tets it would cost time and memory for nothing).
+    sym_llt: std::sync::OnceLock<SymbolicLlt<usize>>,
     sym_lu: std::sync::OnceLock<SymbolicLu<usize>>,
     /// Set: solves with K go through CG + AMG (node blocks, rigid-body near-null space).
     cg: Option<CgContext>,
+    /// Counts of the linear solves (shared with the solvers built from this system).
+    pub counters: Arc<Counters>,
+}
+
+/// Counts of the linear solves, kept while the recovery runs (atomics: the solvers are
+/// shared by reference).
+#[derive(Default)]
+pub(crate) struct Counters {
+    factorizations: AtomicUsize,
+    cg_solves: AtomicUsize,
+    cg_iterations: AtomicUsize,
+    cg_max_iterations: AtomicUsize,
+    gmres_solves: AtomicUsize,
+    gmres_iterations: AtomicUsize,
+}
+
+impl Counters {
+    fn add_cg(&self, iterations: usize) {
+        self.cg_solves.fetch_add(1, Ordering::Relaxed);
+        self.cg_iterations.fetch_add(iterations, Ordering::Relaxed);
+        self.cg_max_iterations
+            .fetch_max(iterations, Ordering::Relaxed);
+    }
+
+    /// One GMRES solve of `iterations` Jacobian products.
+    pub fn add_gmres(&self, iterations: usize) {
+        self.gmres_solves.fetch_add(1, Ordering::Relaxed);
+        self.gmres_iterations
+            .fetch_add(iterations, Ordering::Relaxed);
+    }
+
+    /// The counts so far (the forward check's left unset).
+    pub fn stats(&self) -> crate::LinearSolveStats {
+        crate::LinearSolveStats {
+            factorizations: self.factorizations.load(Ordering::Relaxed),
+            cg_solves: self.cg_solves.load(Ordering::Relaxed),
+            cg_iterations: self.cg_iterations.load(Ordering::Relaxed),
+            cg_max_iterations: self.cg_max_iterations.load(Ordering::Relaxed),
+            gmres_solves: self.gmres_solves.load(Ordering::Relaxed),
+            gmres_iterations: self.gmres_iterations.load(Ordering::Relaxed),
+            forward_check_cg_iterations: None,
+        }
+    }
 }
 
 /// What the multigrid needs besides K: 3×3 node blocks and the rigid-body modes at the free
@@ -142,20 +190,12 @@ impl<'a> System<'a> {
             row_idx,
             elem_rank,
             g_observed: Vec::new(),
-            sym_llt: None,
+            sym_llt: std::sync::OnceLock::new(),
             sym_lu: std::sync::OnceLock::new(),
             cg: None,
+            counters: Arc::default(),
         };
         sys.g_observed = sys.lumped_gravity(&mesh.nodes);
-        if nf > 0 {
-            sys.sym_llt = Some(
-                SymbolicLlt::try_new(sys.symbolic(), Side::Lower).map_err(|e| {
-                    RestShapeError::Factorization {
-                        reason: format!("{e:?}"),
-                    }
-                })?,
-            );
-        }
         Ok(sys)
     }
 
@@ -505,6 +545,7 @@ impl<'a> System<'a> {
     /// multigrid hierarchy of K for CG. `None` when K is not positive definite (for CG: when
     /// the hierarchy finds it singular).
     pub fn cholesky(&self, k_values: &[f64]) -> Result<Option<Chol>, RestShapeError> {
+        self.counters.factorizations.fetch_add(1, Ordering::Relaxed);
         if let Some(cg) = &self.cg {
             use softgrasp_fem::iterative::amg::{AmgHierarchy, AmgSettings};
             use softgrasp_fem::iterative::csr::CsrMatrix;
@@ -525,12 +566,27 @@ impl<'a> System<'a> {
                 cg.modes,
                 &AmgSettings::default(),
             ) {
-                Ok(amg) => Ok(Some(Chol::Cg(Box::new(CgK { a, amg })))),
+                Ok(amg) => Ok(Some(Chol::Cg(Box::new(CgK {
+                    a,
+                    amg,
+                    counters: Arc::clone(&self.counters),
+                })))),
                 Err(softgrasp_fem::FemError::Singular { .. }) => Ok(None),
                 Err(e) => Err(e.into()),
             };
         }
-        let sym = self.sym_llt.clone().ok_or(RestShapeError::AllFixed)?;
+        if self.n_free_nodes == 0 {
+            return Err(RestShapeError::AllFixed);
+        }
+        if self.sym_llt.get().is_none() {
+            let s = SymbolicLlt::try_new(self.symbolic(), Side::Lower).map_err(|e| {
+                RestShapeError::Factorization {
+                    reason: format!("{e:?}"),
+                }
+            })?;
+            let _ = self.sym_llt.set(s);
+        }
+        let sym = self.sym_llt.get().expect("set above").clone();
         match Llt::try_new_with_symbolic(sym, self.mat(k_values), Side::Lower) {
             Ok(l) => Ok(Some(Chol::Direct(l))),
             Err(faer::sparse::linalg::LltError::Numeric(_)) => Ok(None),
@@ -573,6 +629,7 @@ pub(crate) enum Chol {
 pub(crate) struct CgK {
     a: softgrasp_fem::iterative::csr::CsrMatrix,
     amg: softgrasp_fem::iterative::amg::AmgHierarchy,
+    counters: Arc<Counters>,
 }
 
 impl Chol {
@@ -587,7 +644,7 @@ impl Chol {
             }
             Chol::Cg(c) => {
                 let mut x = vec![0.0; rhs.len()];
-                softgrasp_fem::iterative::pcg(
+                let info = softgrasp_fem::iterative::pcg(
                     &c.a,
                     rhs,
                     &mut x,
@@ -599,6 +656,7 @@ impl Chol {
                     1e-10,
                     2000,
                 )?;
+                c.counters.add_cg(info.iterations);
                 Ok(x)
             }
         }
@@ -736,4 +794,43 @@ pub(crate) fn gmres(
     let jx = apply_j(&x);
     let res: Vec<f64> = b.iter().zip(&jx).map(|(a, c)| a - c).collect();
     (norm(&prec.precondition(&res).ok()?) <= rtol * bnorm).then_some((x, total))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use softgrasp_mesh::generate::{Primitive, Size};
+
+    /// The symbolic Cholesky analysis is computed on the first direct factorization only: the
+    /// CG path never pays for it (at 1M tets it is a large part of the setup).
+    #[test]
+    fn symbolic_cholesky_only_on_the_direct_path() {
+        let mesh = Primitive::Box {
+            size: [0.05, 0.04, 0.03],
+        }
+        .mesh(Size::Edge(0.01))
+        .unwrap();
+        let zmin = mesh
+            .nodes
+            .iter()
+            .map(|p| p[2])
+            .fold(f64::INFINITY, f64::min);
+        let fixed: Vec<usize> = (0..mesh.nodes.len())
+            .filter(|&i| mesh.nodes[i][2] <= zmin + 1e-12)
+            .collect();
+        let mat = Material::new(3e3, 0.4, 960.0).unwrap();
+        let observed = GravityLoad::Observed;
+        let mut cg = System::new(&mesh, &mat, &fixed, [0.0, 0.0, -9.8], observed).unwrap();
+        cg.use_cg(&fixed).unwrap();
+        let k = cg.assemble_k(&mesh.nodes).unwrap();
+        assert!(matches!(cg.cholesky(&k).unwrap(), Some(Chol::Cg(_))));
+        assert!(cg.sym_llt.get().is_none());
+        let direct = System::new(&mesh, &mat, &fixed, [0.0, 0.0, -9.8], observed).unwrap();
+        assert!(direct.sym_llt.get().is_none());
+        assert!(matches!(
+            direct.cholesky(&k).unwrap(),
+            Some(Chol::Direct(_))
+        ));
+        assert!(direct.sym_llt.get().is_some());
+    }
 }
