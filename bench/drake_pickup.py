@@ -36,6 +36,7 @@ import argparse
 import json
 import os
 import re
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -525,12 +526,12 @@ def main():
         minimal = min(passed) if passed else None
     runs_to_min = [s for s in scan if minimal is None or s["depth"] <= minimal + 1e-12]
     time_to_min = settled["wall"] + sum(s["wall_s"] for s in runs_to_min)
-    run_walls = sorted(s["wall_s"] for s in scan)
+    run_walls = [s["wall_s"] for s in scan]
     drake = dict(version=drake_version(), minimal_depth=minimal,
                  scan_complete=not args.quick and not args.depths,
                  settle_wall_s=settled["wall"], time_to_minimal_s=time_to_min
                  if minimal is not None else None, total_wall_s=settled["wall"] +
-                 sum(s["wall_s"] for s in scan), run_wall_median_s=run_walls[len(run_walls) // 2],
+                 sum(s["wall_s"] for s in scan), run_wall_median_s=statistics.median(run_walls),
                  mesh=[len(pts), len(tets)], placement_node_vs_surface_m=offsets,
                  fingers=[[c.tolist(), dd.tolist()]
                                                       for c, dd in fingers],
@@ -542,7 +543,7 @@ def main():
     def row(name, a, b):
         print(f"| {name:<38} | {a:<26} | {b:<26} |")
 
-    sgm = softgrasp["wall_s"][len(walls) // 2]
+    sgm = statistics.median(softgrasp["wall_s"])
     print()
     print(f"| {'':<38} | {'softgrasp ' + softgrasp_version(sgj):<26} | "
           f"{'Drake ' + drake['version']:<26} |")
