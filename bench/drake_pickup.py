@@ -17,8 +17,10 @@ Drake       pydrake (PyPI package `drake`) MultibodyPlant, discrete, SAP solver,
               settle    the orange is dropped from 0.2 mm onto the table and settles (once; its
                         state is the start of every depth run);
               place     fingertip centres on the horizontal axis through the settled centre of
-                        mass (x, across the orange, as softgrasp's axis for this mesh), `clearance`
-                        clear of the nearest boundary node (softgrasp's placement rule);
+                        mass (x, across the orange, as softgrasp's axis for this mesh), 1e-4 R
+                        clear (softgrasp's gap) of the orange's boundary triangles (Drake's
+                        contact surface; --placement node: of the nearest boundary node, as
+                        softgrasp's rule);
               squeeze   each finger travels d along d_i = +-cos(tilt) x - sin(tilt) z (smooth
                         ramp), then holds;
               lift      the carriage rises by --lift (smooth ramp) and holds;
@@ -421,8 +423,8 @@ def main():
     ap.add_argument("--rigid-resolution", type=float, default=1e-3,
                     help="tessellation of the rigid geometries, m")
     ap.add_argument("--table-thickness", type=float, default=0.05)
-    ap.add_argument("--clearance", type=float, default=1e-4,
-                    help="finger placement gap to the nearest boundary node, m")
+    ap.add_argument("--clearance", type=float, default=None,
+                    help="finger placement gap, m [1e-4 R, softgrasp's]")
     ap.add_argument("--placement", default="surface", choices=["surface", "node"],
                     help="clearance measured to the boundary triangles or to the nodes")
     ap.add_argument("--repeat", type=int, default=3, help="softgrasp timing repetitions")
@@ -489,6 +491,8 @@ def main():
     # Placement: Drake's contact is between the fingertip and the boundary *triangles*; a
     # sphere placed clear of the nodes only (softgrasp's node-to-sphere rule) already cuts into
     # the facets (by up to their sagitta), so by default the gap is to the surface.
+    if args.clearance is None:
+        args.clearance = 1e-4 * sg["radius"]
     by_node = place_fingers(settled["q"].T[bnd], settled["com"], sg["radius"], args.clearance,
                             args.tilt)
     by_surface = place_fingers(surface_samples(settled["q"], faces), settled["com"],
