@@ -56,6 +56,9 @@ def ensure_venv():
         return
     if not os.path.exists(py):
         subprocess.check_call([sys.executable, "-m", "venv", VENV])
+    # Install on first use, and again if an earlier install was cut short.
+    if subprocess.call([py, "-c", "import pydrake.multibody.plant, numpy"],
+                       stderr=subprocess.DEVNULL) != 0:
         subprocess.check_call([py, "-m", "pip", "install", "-q", "drake", "numpy"])
     os.execv(py, [py] + sys.argv)
 
