@@ -15,7 +15,7 @@
 //! keep `M = (S + β N Nᵀ)⁻¹` (β = tr S / m), which solves `S x = F` exactly for every
 //! self-equilibrated `F` (`Nᵀ F = 0`) with `Nᵀ x = 0`; the rigid part of the motion is carried
 //! separately by the contact constraints. No artificial pin is used.
-use faer::linalg::solvers::{DenseSolveCore, Solve};
+use faer::linalg::solvers::Solve;
 use faer::sparse::{SparseColMat, Triplet};
 use faer::{Mat, Side};
 use nalgebra::SVector;
@@ -58,8 +58,9 @@ pub struct Condensed<const D: usize> {
     pub x0: Vec<SVector<f64, D>>,
     /// Number of condensed dofs `m`.
     pub m: usize,
-    /// Schur complement `S` (m × m).
-    pub s: Mat<f64>,
+    /// Largest diagonal entry of the Schur complement `S` (N/m): the stiffness scale. `S`
+    /// itself is not kept (it is applied from sparse data, [`Condensed::apply_schur`]).
+    pub s_diag_max: f64,
     /// `M = (S + β N Nᵀ)⁻¹` (m × m), `S⁻¹` when not floating.
     pub minv: Mat<f64>,
     /// Rigid modes restricted to the candidates, orthonormal columns (m × r; r = 0 if pinned).
@@ -77,6 +78,7 @@ pub struct Condensed<const D: usize> {
     global_i: Vec<usize>,
     llt: Option<faer::sparse::linalg::solvers::Llt<usize, f64>>,
     k_ic: Option<SparseColMat<usize, f64>>,
+    k_cc: SparseColMat<usize, f64>,
     load_i: Vec<f64>,
     /// The full stiffness (kept for residual checks).
     pub stiffness: SparseColMat<usize, f64>,
@@ -276,7 +278,7 @@ impl<const D: usize> ElasticBody<D> {
         let cp = kref.symbolic().col_ptr();
         let ri = kref.symbolic().row_idx();
         let vals = kref.val();
-        let mut kcc = Mat::<f64>::zeros(m, m);
+        let mut tcc = Vec::new();
         let mut tii = Vec::new();
         let mut tic = Vec::new();
         for j in 0..n_dof {
@@ -292,7 +294,7 @@ impl<const D: usize> ElasticBody<D> {
                     imap[i] != NONE,
                     imap[j] != NONE,
                 ) {
-                    (true, true, _, _) => kcc[(cmap[i], cmap[j])] += v,
+                    (true, true, _, _) => tcc.push(Triplet::new(cmap[i], cmap[j], v)),
                     (_, _, true, true) => tii.push(Triplet::new(imap[i], imap[j], v)),
                     (false, true, true, _) => tic.push(Triplet::new(imap[i], cmap[j], v)),
                     _ => {}
@@ -301,7 +303,24 @@ impl<const D: usize> ElasticBody<D> {
         }
         let load_i: Vec<f64> = global_i.iter().map(|&g| self.load[g]).collect();
         let mut fhat: Vec<f64> = global_c.iter().map(|&g| self.load[g]).collect();
-        let mut s = kcc;
+        let k_cc = SparseColMat::try_new_from_triplets(m, m, &tcc).map_err(|e| {
+            ContactError::InvalidInput {
+                reason: format!("K_cc: {e:?}"),
+            }
+        })?;
+        // The one dense m × m buffer of the condensation: S, then S + β N Nᵀ, then its
+        // Cholesky factor, then M. With the triangular inverse of the factor (a second
+        // m × m buffer, freed before returning) the peak is 2 m² doubles, and only M is kept.
+        let mut s = Mat::<f64>::zeros(m, m);
+        {
+            let r = k_cc.as_ref();
+            let (cp, ri, v) = (r.symbolic().col_ptr(), r.symbolic().row_idx(), r.val());
+            for j in 0..m {
+                for p in cp[j]..cp[j + 1] {
+                    s[(ri[p], j)] += v[p];
+                }
+            }
+        }
         let mut kappa = 0.0;
         let (llt, k_ic) = if ni > 0 {
             let kii = SparseColMat::try_new_from_triplets(ni, ni, &tii).map_err(|e| {
@@ -320,18 +339,20 @@ impl<const D: usize> ElasticBody<D> {
                      fix more dofs or add candidates (at least 3 non-collinear nodes for a floating body)"
                 ),
             })?;
-            // X = K_ii⁻¹ K_ic in column chunks; S -= K_icᵀ X. Chunks are independent, so the
+            // S[:, J] −= K_icᵀ K_ii⁻¹ K_ic[:, J] for column chunks J of S, each chunk written
+            // in place by one task: no temporary beyond one ni × W block per task, and the
             // result does not depend on the thread count.
             let kicr = kic.as_ref();
             let kcp = kicr.symbolic().col_ptr();
             let kri = kicr.symbolic().row_idx();
             let kv = kicr.val();
             const W: usize = 128;
-            let chunks: Vec<usize> = (0..m).step_by(W).collect();
-            let blocks: Vec<(usize, Mat<f64>)> = chunks
-                .par_iter()
-                .map(|&j0| {
-                    let w = W.min(m - j0);
+            s.as_mut()
+                .par_col_chunks_mut(W)
+                .enumerate()
+                .for_each(|(c, mut sc)| {
+                    let j0 = c * W;
+                    let w = sc.ncols();
                     let mut x = Mat::<f64>::zeros(ni, w);
                     for jj in 0..w {
                         let j = j0 + jj;
@@ -340,35 +361,25 @@ impl<const D: usize> ElasticBody<D> {
                         }
                     }
                     llt.solve_in_place(x.as_mut());
-                    let mut b = Mat::<f64>::zeros(m, w);
                     for r in 0..m {
                         for p in kcp[r]..kcp[r + 1] {
                             let (i, v) = (kri[p], kv[p]);
                             for jj in 0..w {
-                                b[(r, jj)] += v * x[(i, jj)];
+                                sc[(r, jj)] -= v * x[(i, jj)];
                             }
                         }
                     }
-                    (j0, b)
-                })
-                .collect();
-            for (j0, b) in blocks {
-                for jj in 0..b.ncols() {
-                    for r in 0..m {
-                        s[(r, j0 + jj)] -= b[(r, jj)];
-                    }
-                }
-            }
+                });
             // Condensed load.
             let mut y = Mat::<f64>::from_fn(ni, 1, |i, _| load_i[i]);
             llt.solve_in_place(y.as_mut());
             kappa = (0..ni).map(|i| load_i[i] * y[(i, 0)]).sum();
-            for r in 0..m {
+            for (r, fr) in fhat.iter_mut().enumerate() {
                 let mut acc = 0.0;
                 for p in kcp[r]..kcp[r + 1] {
                     acc += kv[p] * y[(kri[p], 0)];
                 }
-                fhat[r] -= acc;
+                *fr -= acc;
             }
             (Some(llt), Some(kic))
         } else {
@@ -395,24 +406,27 @@ impl<const D: usize> ElasticBody<D> {
         } else {
             Mat::<f64>::zeros(m, 0)
         };
-        let tr: f64 = (0..m).map(|i| s[(i, i)]).sum::<f64>() / m as f64;
-        let mut sreg = s.clone();
+        let s_diag_max = (0..m).fold(0.0f64, |a, i| a.max(s[(i, i)].abs()));
         if floating {
-            let beta = tr.max(1e-300);
-            let nn = &modes * modes.transpose();
+            // S + β N Nᵀ (β = tr S / m), a rank-r update in place.
+            let beta = ((0..m).map(|i| s[(i, i)]).sum::<f64>() / m as f64).max(1e-300);
+            let r = modes.ncols();
             for j in 0..m {
                 for i in 0..m {
-                    sreg[(i, j)] += beta * nn[(i, j)];
+                    let mut acc = 0.0;
+                    for q in 0..r {
+                        acc += modes[(i, q)] * modes[(j, q)];
+                    }
+                    s[(i, j)] += beta * acc;
                 }
             }
         }
-        let llt_s = sreg.llt(Side::Lower).map_err(|e| ContactError::Singular {
+        let minv = invert_spd_in_place(s).map_err(|e| ContactError::Singular {
             reason: format!(
-                "condensed stiffness is not positive definite ({e:?}): the fixed dofs leave a \
+                "condensed stiffness is not positive definite ({e}): the fixed dofs leave a \
                  rigid motion free (fix all or none of them)"
             ),
         })?;
-        let minv = llt_s.inverse();
         let minv_fhat: Vec<f64> = (0..m)
             .map(|i| (0..m).map(|j| minv[(i, j)] * fhat[j]).sum())
             .collect();
@@ -421,7 +435,7 @@ impl<const D: usize> ElasticBody<D> {
             dof,
             x0,
             m,
-            s,
+            s_diag_max,
             minv,
             modes,
             fhat,
@@ -433,6 +447,7 @@ impl<const D: usize> ElasticBody<D> {
             global_i,
             llt,
             k_ic,
+            k_cc,
             load_i,
             stiffness: self.stiffness.clone(),
             load: self.load.clone(),
@@ -441,7 +456,86 @@ impl<const D: usize> ElasticBody<D> {
     }
 }
 
+/// The inverse of a symmetric positive definite matrix, from its Cholesky factor computed in
+/// place: `A = L Lᵀ`, `L⁻¹` into a second buffer, then `A⁻¹ = L⁻ᵀ L⁻¹` into the first (its
+/// lower triangle, mirrored). Peak: two n × n buffers (faer's `Llt::inverse` holds the input,
+/// the factor, a scratch copy and the output: four).
+fn invert_spd_in_place(mut a: Mat<f64>) -> Result<Mat<f64>, String> {
+    use faer::dyn_stack::{MemBuffer, MemStack};
+    use faer::linalg::cholesky::llt::factor;
+    use faer::linalg::matmul::triangular::{matmul, BlockStructure};
+    use faer::{Accum, Par};
+    let n = a.nrows();
+    if n == 0 {
+        return Ok(a);
+    }
+    let par = Par::rayon(0);
+    factor::cholesky_in_place(
+        a.as_mut(),
+        Default::default(),
+        par,
+        MemStack::new(&mut MemBuffer::new(
+            factor::cholesky_in_place_scratch::<f64>(n, par, Default::default()),
+        )),
+        Default::default(),
+    )
+    .map_err(|e| format!("{e:?}"))?;
+    let mut linv = Mat::<f64>::zeros(n, n);
+    faer::linalg::triangular_inverse::invert_lower_triangular(linv.as_mut(), a.as_ref(), par);
+    matmul(
+        a.as_mut(),
+        BlockStructure::TriangularLower,
+        Accum::Replace,
+        linv.transpose(),
+        BlockStructure::TriangularUpper,
+        linv.as_ref(),
+        BlockStructure::TriangularLower,
+        1.0,
+        par,
+    );
+    drop(linv);
+    for j in 0..n {
+        for i in 0..j {
+            a[(i, j)] = a[(j, i)];
+        }
+    }
+    Ok(a)
+}
+
 impl<const D: usize> Condensed<D> {
+    /// `S v` for a condensed vector `v`: `K_cc v − K_ci K_ii⁻¹ K_ic v` (one sparse solve;
+    /// `S` is never formed as a kept matrix).
+    pub fn apply_schur(&self, v: &[f64]) -> Vec<f64> {
+        let mut out = vec![0.0; self.m];
+        let r = self.k_cc.as_ref();
+        let (cp, ri, val) = (r.symbolic().col_ptr(), r.symbolic().row_idx(), r.val());
+        for (j, &vj) in v.iter().enumerate() {
+            for p in cp[j]..cp[j + 1] {
+                out[ri[p]] += val[p] * vj;
+            }
+        }
+        if let (Some(llt), Some(kic)) = (&self.llt, &self.k_ic) {
+            let ni = self.global_i.len();
+            let r = kic.as_ref();
+            let (cp, ri, val) = (r.symbolic().col_ptr(), r.symbolic().row_idx(), r.val());
+            let mut y = Mat::<f64>::zeros(ni, 1);
+            for (j, &vj) in v.iter().enumerate() {
+                for p in cp[j]..cp[j + 1] {
+                    y[(ri[p], 0)] += val[p] * vj;
+                }
+            }
+            llt.solve_in_place(y.as_mut());
+            for (j, o) in out.iter_mut().enumerate() {
+                let mut acc = 0.0;
+                for p in cp[j]..cp[j + 1] {
+                    acc += val[p] * y[(ri[p], 0)];
+                }
+                *o -= acc;
+            }
+        }
+        out
+    }
+
     /// Number of candidates.
     pub fn n_candidates(&self) -> usize {
         self.nodes.len()

@@ -570,7 +570,7 @@ impl<const D: usize> Engine<D> {
             hi = hi.sup(p);
         }
         let length_scale = (hi - lo).norm().max(1e-9);
-        let stiffness_scale = (0..body.m).fold(0.0f64, |m, i| m.max(body.s[(i, i)].abs()));
+        let stiffness_scale = body.s_diag_max;
         Ok(Engine {
             stiffness_scale,
             stick_factor: std::sync::Mutex::new(None),
@@ -3106,15 +3106,7 @@ impl<const D: usize> Engine<D> {
                 }
             }
         }
-        // S u column by column (S is column-major).
-        let mut su = vec![0.0; m];
-        for (j, &uj) in st.u.iter().enumerate() {
-            if uj != 0.0 {
-                for (acc, sij) in su.iter_mut().zip(self.body.s.col_as_slice(j)) {
-                    *acc += sij * uj;
-                }
-            }
-        }
+        let su = self.body.apply_schur(&st.u);
         let mut eq: f64 = 0.0;
         for i in 0..m {
             let acc = su[i]

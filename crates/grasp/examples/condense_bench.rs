@@ -37,7 +37,11 @@ fn main() {
         .iter()
         .filter_map(|s| s.parse().ok())
         .collect();
-    let sizes = if sizes.is_empty() { vec![500, 1000, 2000] } else { sizes };
+    let sizes = if sizes.is_empty() {
+        vec![500, 1000, 2000]
+    } else {
+        sizes
+    };
     let preset = softgrasp_grasp::objects::preset("orange").expect("preset");
     let mesh = preset.mesh(Some(edge)).expect("mesh");
     let mat = preset.material;
@@ -85,8 +89,13 @@ fn main() {
     let sys = softgrasp_fem::solve::ReducedSystem::new(&k, &fixed).expect("reduced system");
     let _u = sys.solve(&load).expect("solve");
     let base = t0.elapsed().as_secs_f64();
-    println!("baseline (Cholesky of K_ff + one solve): {base:.3} s, peak {:.0} MiB", vm_hwm_mib());
-    println!("| candidates | condensed dofs | condense s | / baseline | peak MiB | m² doubles MiB |");
+    println!(
+        "baseline (Cholesky of K_ff + one solve): {base:.3} s, peak {:.0} MiB",
+        vm_hwm_mib()
+    );
+    println!(
+        "| candidates | condensed dofs | condense s | / baseline | peak MiB | m² doubles MiB |"
+    );
     println!("|---:|---:|---:|---:|---:|---:|");
     for &m in &sizes {
         let m = m.min(bnodes.len());
