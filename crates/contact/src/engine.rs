@@ -259,6 +259,24 @@ pub struct Settings {
     /// Smallest increment tried, as a fraction of the stage length, before the stage stops
     /// with `CorrectorFailed` (default: 1e-7).
     pub min_increment_fraction: f64,
+    /// A dense saddle-point system whose smallest LU pivot (after column equilibration) is
+    /// below this fraction of the largest is treated as singular and solved in the minimum-
+    /// norm sense (SVD) (default: 1e-11).
+    pub singular_pivot_ratio: f64,
+    /// A minimum-norm solution of a singular system is accepted only when its residual is at
+    /// most this fraction of the right-hand side (default: 1e-8); else the system is
+    /// inconsistent (no solution with these modes).
+    pub min_norm_residual: f64,
+    /// Rates below this fraction of their scale (displacement rates against the largest
+    /// speed; force rates against the largest force rate or stiffness × speed) are round-off
+    /// in the mode search (default: 1e-9).
+    pub rate_tol: f64,
+    /// Zero-length steps in a row in which the most violated node is forced to switch before
+    /// the stage takes a finite increment instead (default: 20).
+    pub max_stuck_retries: usize,
+    /// Largest change of a slip angle in one Newton step of the slip-angle solve, rad
+    /// (default: 0.5).
+    pub max_angle_step: f64,
 }
 
 impl Default for Settings {
@@ -278,6 +296,11 @@ impl Default for Settings {
             incremental_fallback: true,
             increment_fraction: 1e-3,
             min_increment_fraction: 1e-7,
+            singular_pivot_ratio: 1e-11,
+            min_norm_residual: 1e-8,
+            rate_tol: 1e-9,
+            max_stuck_retries: 20,
+            max_angle_step: 0.5,
         }
     }
 }
@@ -311,6 +334,16 @@ impl Settings {
                  0 < min_increment_fraction ≤ increment_fraction ≤ 1",
                 self.increment_fraction, self.min_increment_fraction
             ));
+        }
+        for (v, key) in [
+            (self.singular_pivot_ratio, "singular_pivot_ratio"),
+            (self.min_norm_residual, "min_norm_residual"),
+            (self.rate_tol, "rate_tol"),
+            (self.max_angle_step, "max_angle_step"),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(format!("{key} = {v} must be finite and > 0"));
+            }
         }
         if self.max_events == 0
             || self.max_mode_iterations == 0
@@ -1098,12 +1131,13 @@ impl<const D: usize> Engine<D> {
 
     /// Solves `A x = b` (partial-pivoting LU; a rank-deficient `A` gets the minimum-norm
     /// least-squares solution, accepted only when consistent, or always with `lsq`).
-    fn dense_solve(a_mat: &Mat<f64>, b: &[f64], lsq: bool) -> Result<Vec<f64>, SolveFail> {
-        Self::dense_solve_info(a_mat, b, lsq).map(|(x, _)| x)
+    fn dense_solve(&self, a_mat: &Mat<f64>, b: &[f64], lsq: bool) -> Result<Vec<f64>, SolveFail> {
+        self.dense_solve_info(a_mat, b, lsq).map(|(x, _)| x)
     }
 
     /// [`Self::dense_solve`], also saying whether `A` was treated as singular.
     fn dense_solve_info(
+        &self,
         a_mat: &Mat<f64>,
         b: &[f64],
         lsq: bool,
@@ -1128,7 +1162,7 @@ impl<const D: usize> Engine<D> {
             .collect();
         let a_eq = Mat::<f64>::from_fn(n, n, |i, j| a_mat[(i, j)] * scale[j]);
         let (ys, ratio) = lu_solve_seq(&a_eq, b);
-        let singular = !(ratio > 1e-11);
+        let singular = !(ratio > self.settings.singular_pivot_ratio);
         let x = if !singular {
             Mat::<f64>::from_fn(n, 1, |i, _| ys[i] * scale[i])
         } else {
@@ -1139,7 +1173,7 @@ impl<const D: usize> Engine<D> {
             let x = svd.pseudoinverse() * &bm;
             if !lsq {
                 let r = a_mat * &x - &bm;
-                if !(r.norm_max() <= 1e-8 * bm.norm_max().max(1e-300)) {
+                if !(r.norm_max() <= self.settings.min_norm_residual * bm.norm_max().max(1e-300)) {
                     return Err(SolveFail::Inconsistent);
                 }
             }
@@ -1177,7 +1211,7 @@ impl<const D: usize> Engine<D> {
         let nf = fi.len();
         // Below this size one LU of the whole system is as cheap.
         if nf < 48 || nf == n {
-            return Self::dense_solve_info(a, b, lsq);
+            return self.dense_solve_info(a, b, lsq);
         }
         let mut is_f = vec![false; n];
         for &j in &fi {
@@ -1204,7 +1238,7 @@ impl<const D: usize> Engine<D> {
             if !ok {
                 *cache = None;
                 drop(cache);
-                return Self::dense_solve_info(a, b, lsq);
+                return self.dense_solve_info(a, b, lsq);
             }
             *cache = Some((fd.clone(), l));
         }
@@ -1239,11 +1273,12 @@ impl<const D: usize> Engine<D> {
         );
         let s_mat = Mat::<f64>::from_fn(nv, nv, |i, j| sch[(i, j)]);
         let s_rhs: Vec<f64> = (0..nv).map(|i| sch[(i, nv)]).collect();
-        let (zv, singular) =
-            Self::dense_solve_info(&s_mat, &s_rhs, false).unwrap_or((vec![], true));
+        let (zv, singular) = self
+            .dense_solve_info(&s_mat, &s_rhs, false)
+            .unwrap_or((vec![], true));
         if singular {
             drop(cache);
-            return Self::dense_solve_info(a, b, lsq);
+            return self.dense_solve_info(a, b, lsq);
         }
         // z_F = L⁻ᵀ (y − Y z_V).
         let mut zf = Mat::<f64>::from_fn(nf, 1, |i, _| yv[(i, nv)]);
@@ -1642,7 +1677,8 @@ impl<const D: usize> Engine<D> {
             }
             let mut smax: f64 = 0.0;
             for i in 0..nd {
-                let d = step[n + i].clamp(-0.5, 0.5);
+                let d =
+                    step[n + i].clamp(-self.settings.max_angle_step, self.settings.max_angle_step);
                 smax = smax.max(d.abs());
                 theta[i] += d;
                 rotate(geom, i, d);
@@ -1762,7 +1798,7 @@ impl<const D: usize> Engine<D> {
         let (r, jac, _, _) = eval(&g, &x, &theta);
         *solves += 1;
         let neg: Vec<f64> = r.iter().map(|v| -v).collect();
-        let step = Self::dense_solve(&jac, &neg, false).ok()?;
+        let step = self.dense_solve(&jac, &neg, false).ok()?;
         if !(step[n..].iter().fold(0.0f64, |m, v| m.max(v.abs())) <= 1e-8) {
             return None;
         }
@@ -1875,7 +1911,7 @@ impl<const D: usize> Engine<D> {
             for v in &stage.velocity {
                 vs = vs.max(v.amax());
             }
-            let tol_v = 1e-9 * vs.max(1e-300);
+            let tol_v = self.settings.rate_tol * vs.max(1e-300);
             let mut rs: f64 = 0.0;
             for f in &rates.forces {
                 rs = rs.max(f.amax());
@@ -1886,7 +1922,7 @@ impl<const D: usize> Engine<D> {
             // Force rates are also measured against the elastic one, stiffness × speed: a
             // contact pushing a body that is free to move (zero force rate) must not read
             // round-off as a pull.
-            let tol_r = 1e-9 * rs.max(self.stiffness_scale * vs).max(1e-300);
+            let tol_r = self.settings.rate_tol * rs.max(self.stiffness_scale * vs).max(1e-300);
             // Collect violations: (severity, node, new mode action).
             #[derive(Clone, Copy)]
             enum Act {
@@ -2844,7 +2880,7 @@ impl<const D: usize> Engine<D> {
                     // switch; where that finds nothing to switch, or keeps going round, take
                     // an increment with all modes unknown.
                     stuck += 1;
-                    let switched = stuck <= 20
+                    let switched = stuck <= self.settings.max_stuck_retries
                         && self.stuck_switch(
                             st,
                             &rates,

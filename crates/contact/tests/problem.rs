@@ -163,3 +163,34 @@ fn total_load(eng: &softgrasp_contact::Engine<2>) -> softgrasp_contact::nalgebra
     }
     w
 }
+
+/// The tolerances that used to be constants are settings with their former values as
+/// defaults; a non-positive one is refused naming the key, and a scenario can set them.
+#[test]
+fn engine_tolerances_are_settings() {
+    let d = softgrasp_contact::Settings::default();
+    assert_eq!(
+        (
+            d.singular_pivot_ratio,
+            d.min_norm_residual,
+            d.rate_tol,
+            d.max_stuck_retries,
+            d.max_angle_step
+        ),
+        (1e-11, 1e-8, 1e-9, 20, 0.5)
+    );
+    for key in [
+        "singular_pivot_ratio",
+        "min_norm_residual",
+        "rate_tol",
+        "max_angle_step",
+    ] {
+        let s: softgrasp_contact::Settings =
+            serde_json::from_str(&format!("{{\"{key}\": 0.0}}")).unwrap();
+        let e = s.validate().unwrap_err().to_string();
+        assert!(e.contains(key), "{e}");
+    }
+    let s: softgrasp_contact::Settings = serde_json::from_str("{\"rate_tol\": 1e-7}").unwrap();
+    assert_eq!(s.rate_tol, 1e-7);
+    assert!(s.validate().is_ok());
+}

@@ -664,7 +664,7 @@ impl<const D: usize> Engine<D> {
                 }
                 *solves += 1;
                 let rhs: Vec<f64> = evf.phi.iter().map(|v| -v).collect();
-                let Ok((dz, _)) = Self::dense_solve_info(&jacobian(&evf), &rhs, true) else {
+                let Ok((dz, _)) = self.dense_solve_info(&jacobian(&evf), &rhs, true) else {
                     break;
                 };
                 let trial: Vec<f64> = zf.iter().zip(&dz).map(|(a, b)| a + b).collect();
@@ -725,7 +725,7 @@ impl<const D: usize> Engine<D> {
                 let jac = jacobian(&ev);
                 *solves += 1;
                 let rhs: Vec<f64> = ev.phi.iter().map(|v| -v).collect();
-                let Ok((dz, singular)) = Self::dense_solve_info(&jac, &rhs, true) else {
+                let Ok((dz, singular)) = self.dense_solve_info(&jac, &rhs, true) else {
                     return Err(Stall::Diverged);
                 };
                 last_singular = singular;
