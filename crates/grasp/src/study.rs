@@ -89,11 +89,13 @@ fn row(parameter: f64, r: &PickupResult) -> Row {
     }
 }
 
-/// Runs the pickups of `cases` (parameter value, settings) in parallel, in order.
+/// Runs the pickups of `cases` (parameter value, settings) in parallel, in order. The rows
+/// report no grasp margins, so none are computed.
 pub fn run_cases(cases: Vec<(f64, PickupSettings)>) -> Result<Vec<Row>, GraspError> {
     cases
         .into_par_iter()
-        .map(|(p, s)| {
+        .map(|(p, mut s)| {
+            s.margins = false;
             let setup = PickupSetup::new(&s)?;
             let r = pickup::run(&setup, &s, &mut |_| {})?;
             Ok(row(p, &r))
