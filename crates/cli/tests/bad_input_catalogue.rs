@@ -259,7 +259,10 @@ const CASES: &[(&[&str], &str)] = &[
     ),
     (&["pickup", "--lift-height", "-1"], "lift_height = -1"),
     (&["pickup", "--margin-cap", "0"], "margin_cap = 0"),
-    (&["pickup", "--margin-slip", "-0.001"], "margin_slip = -0.001"),
+    (
+        &["pickup", "--margin-slip", "-0.001"],
+        "margin_slip = -0.001",
+    ),
     (&["pickup", "--max-strain", "0"], "max_strain = 0"),
     (
         &["pickup", "--orientation", "1,0"],
