@@ -4,20 +4,8 @@
 mod support;
 use support::*;
 
-use softgrasp_contact::{Engine, Obstacle, Role, Settings, Shape, Stage, State, Status};
+use softgrasp_contact::{Engine, Settings, Stage, State, Status};
 use softgrasp_fem::Material;
-
-fn table(mu: f64) -> Obstacle<3> {
-    Obstacle {
-        name: "table".into(),
-        shape: Shape::Plane {
-            point: v3(0.0, 0.0, 0.0),
-            normal: v3(0.0, 0.0, 1.0),
-        },
-        friction: mu,
-        role: Role::Table,
-    }
-}
 
 /// A floating 4 × 4 × 2 cm block on four corner feet, gravity along −z.
 fn block(mu: f64) -> Engine<3> {

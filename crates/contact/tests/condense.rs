@@ -23,11 +23,8 @@ fn block(pinned: bool) -> softgrasp_contact::ElasticBody<3> {
     )
 }
 
-/// The dense free stiffness, the candidate and interior free dofs, and `S` by brute force.
-fn brute(
-    body: &softgrasp_contact::ElasticBody<3>,
-    c: &Condensed<3>,
-) -> (DMatrix<f64>, Vec<usize>, Vec<usize>) {
+/// The full stiffness as a dense matrix.
+fn dense_stiffness(body: &softgrasp_contact::ElasticBody<3>) -> DMatrix<f64> {
     let n = body.stiffness.nrows();
     let mut k = DMatrix::<f64>::zeros(n, n);
     let r = body.stiffness.as_ref();
@@ -37,6 +34,15 @@ fn brute(
             k[(ri[p], j)] += v[p];
         }
     }
+    k
+}
+
+/// The dense free stiffness, the candidate and interior free dofs, and `S` by brute force.
+fn brute(
+    body: &softgrasp_contact::ElasticBody<3>,
+    c: &Condensed<3>,
+) -> (DMatrix<f64>, Vec<usize>, Vec<usize>) {
+    let k = dense_stiffness(body);
     let cdofs: Vec<usize> = (0..c.m).map(|q| c.global_dof(q)).collect();
     let idofs = c.interior_dofs().to_vec();
     let pick = |rows: &[usize], cols: &[usize]| {
@@ -78,15 +84,7 @@ fn pinned_block_condenses_to_the_brute_force_schur_complement() {
     let err = (&minv * &s - DMatrix::<f64>::identity(m, m)).amax();
     assert!(err < 1e-9, "M S − I: {err:e}");
     // Condensed load f̂ = f_c − K_ci K_ii⁻¹ f_i and its interior coupling κ.
-    let n = body.stiffness.nrows();
-    let mut k = DMatrix::<f64>::zeros(n, n);
-    let r = body.stiffness.as_ref();
-    let (cp, ri, v) = (r.symbolic().col_ptr(), r.symbolic().row_idx(), r.val());
-    for j in 0..n {
-        for p in cp[j]..cp[j + 1] {
-            k[(ri[p], j)] += v[p];
-        }
-    }
+    let k = dense_stiffness(&body);
     let kii = DMatrix::from_fn(idofs.len(), idofs.len(), |i, j| k[(idofs[i], idofs[j])]);
     let kci = DMatrix::from_fn(cdofs.len(), idofs.len(), |i, j| k[(cdofs[i], idofs[j])]);
     let fi = DVector::from_fn(idofs.len(), |i, _| body.load[idofs[i]]);

@@ -3,22 +3,8 @@
 mod support;
 use support::*;
 
-use softgrasp_contact::{
-    AnyProblem, Engine, Mode, Obstacle, Role, Settings, Shape, Stage, State, Status,
-};
+use softgrasp_contact::{AnyProblem, Engine, Mode, Settings, Stage, State, Status};
 use softgrasp_fem::Material;
-
-fn table(mu: f64) -> Obstacle<3> {
-    Obstacle {
-        name: "table".into(),
-        shape: Shape::Plane {
-            point: v3(0.0, 0.0, 0.0),
-            normal: v3(0.0, 0.0, 1.0),
-        },
-        friction: mu,
-        role: Role::Table,
-    }
-}
 
 /// A floating 4 × 4 × 2 cm block standing on four corner feet on the table, gravity tilted by
 /// θ in the x–z plane (as in the verification suite's incline test).

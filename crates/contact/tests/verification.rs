@@ -8,18 +8,6 @@ use softgrasp_contact::{
 };
 use softgrasp_fem::Material;
 
-fn table(mu: f64) -> Obstacle<3> {
-    Obstacle {
-        name: "table".into(),
-        shape: Shape::Plane {
-            point: v3(0.0, 0.0, 0.0),
-            normal: v3(0.0, 0.0, 1.0),
-        },
-        friction: mu,
-        role: Role::Table,
-    }
-}
-
 /// A small floating block on the table (no fixed node) settling under gravity at angle θ
 /// (gravity tilted in the x–z plane); returns (status, table force, weight vector).
 fn block_on_incline(

@@ -77,6 +77,18 @@ impl<const D: usize> Run<D> {
         f.into_iter().map(|(_, k)| k).collect()
     }
 
+    /// The finger numbers (`Role::Finger(i)`) of [`Run::fingers`], in the same order: the
+    /// stop groups of a lift or margin test.
+    pub fn finger_groups(&self) -> Vec<usize> {
+        self.fingers()
+            .iter()
+            .filter_map(|&k| match self.eng.obstacles[k].role {
+                Role::Finger(i) => Some(i),
+                _ => None,
+            })
+            .collect()
+    }
+
     /// Total force of the fingers on the body, N.
     pub fn finger_force(&self, st: &State<D>) -> SVector<f64, D> {
         self.fingers()
@@ -196,13 +208,7 @@ pub fn lift_test<const D: usize>(
     max_factor: f64,
 ) -> Result<(LiftTest, Vec<Step<D>>), ContactError> {
     let fingers = run.fingers();
-    let groups: Vec<usize> = fingers
-        .iter()
-        .filter_map(|&k| match run.eng.obstacles[k].role {
-            Role::Finger(i) => Some(i),
-            _ => None,
-        })
-        .collect();
+    let groups = run.finger_groups();
     let mut st = run.st.clone();
     let mut script = run.script.clone();
     let weight = total_load(&run.eng).norm();
@@ -338,13 +344,7 @@ pub fn margin_test<const D: usize>(
     motion: Option<f64>,
 ) -> Result<(MarginTest, Vec<Step<D>>), ContactError> {
     let fingers = run.fingers();
-    let groups: Vec<usize> = fingers
-        .iter()
-        .filter_map(|&k| match run.eng.obstacles[k].role {
-            Role::Finger(i) => Some(i),
-            _ => None,
-        })
-        .collect();
+    let groups = run.finger_groups();
     let mut st = run.st.clone();
     let st0 = run.st.clone();
     let mut script = run.script.clone();

@@ -178,7 +178,8 @@ def test_progress_callback_sees_every_stage_and_can_stop_the_run():
     seen = []
     r = sg.pickup("tomato", progress=lambda stage, depth, cap, w: seen.append((stage, depth, cap, w)))
     stages = [s for s, *_ in seen]
-    assert stages[0] == "settle" and stages[-1] == "lift"
+    # the grasp margins (on by default) are the last stage after a lift
+    assert stages[0] == "settle" and stages[-2:] == ["lift", "margins"]
     assert len([s for s in stages if s.startswith("squeeze")]) == len(r.lift_tests)
     depths = [d for _, d, _, _ in seen]
     assert depths == sorted(depths) and depths[-1] == r.squeeze_depth

@@ -64,6 +64,19 @@ pub fn engine(body: ElasticBody<3>, obstacles: Vec<Obstacle<3>>) -> Engine<3> {
     .expect("engine")
 }
 
+/// The table: the plane z = 0, normal +z, friction μ.
+pub fn table(mu: f64) -> Obstacle<3> {
+    Obstacle {
+        name: "table".into(),
+        shape: softgrasp_contact::Shape::Plane {
+            point: v3(0.0, 0.0, 0.0),
+            normal: v3(0.0, 0.0, 1.0),
+        },
+        friction: mu,
+        role: softgrasp_contact::Role::Table,
+    }
+}
+
 /// A frictionless rigid sphere of radius `r` touching the plane z = 0 from above at the
 /// origin (the indenter of the Hertz-type tests).
 pub fn indenter(r: f64) -> Obstacle<3> {
