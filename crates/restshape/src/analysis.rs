@@ -182,7 +182,7 @@ impl AnalysisReport {
 
 struct Operator<'a> {
     sys: &'a System<'a>,
-    chol: Chol,
+    chol: std::sync::Arc<Chol>,
     h: Vec<f64>,
 }
 

@@ -51,6 +51,13 @@ pub(crate) struct System<'a> {
     /// path, where at 1M tets it would cost time and memory for nothing).
     sym_llt: std::sync::OnceLock<SymbolicLlt<usize>>,
     sym_lu: std::sync::OnceLock<SymbolicLu<usize>>,
+    /// For column i's entry p (row j): the position of entry (i, j) in column j, so that row
+    /// i of a pattern matrix is read in [`Self::matvec`] (the pattern is symmetric); built on
+    /// first use.
+    transpose_pos: std::sync::OnceLock<Vec<usize>>,
+    /// The last solver built by [`Self::cholesky`] with its K values, reused when the same K
+    /// comes again (the setup check and the first step of the solvers share K(P̃)).
+    last_solver: std::sync::Mutex<Option<(Vec<f64>, Arc<Chol>)>>,
     /// Set: solves with K go through CG + AMG (node blocks, rigid-body near-null space).
     cg: Option<CgContext>,
     /// Counts of the linear solves (shared with the solvers built from this system).
@@ -191,6 +198,8 @@ impl<'a> System<'a> {
             elem_rank,
             g_observed: Vec::new(),
             sym_llt: std::sync::OnceLock::new(),
+            transpose_pos: std::sync::OnceLock::new(),
+            last_solver: std::sync::Mutex::new(None),
             sym_lu: std::sync::OnceLock::new(),
             cg: None,
             counters: Arc::default(),
@@ -497,8 +506,50 @@ impl<'a> System<'a> {
         Ok(values)
     }
 
-    /// y = A v for a pattern matrix with the given values.
+    /// y = A v for a pattern matrix with the given values (A need not be symmetric, its
+    /// pattern is). Rows run in parallel, each summed over its columns in ascending order
+    /// with the zero entries of `v` skipped: the same operations in the same order as the
+    /// column sweep of [`Self::matvec_serial`], so the result is bit-identical to it whatever
+    /// the number of threads.
     pub fn matvec(&self, values: &[f64], v: &[f64]) -> Vec<f64> {
+        const ROWS_PER_TASK: usize = 512;
+        let n = self.ndof();
+        let tpos = self.transpose_pos.get_or_init(|| {
+            // Column j's rows ascend; walking the columns in order fills each row's list in
+            // ascending column order.
+            let mut fill: Vec<usize> = self.col_ptr[..n].to_vec();
+            let mut pos = vec![0usize; self.row_idx.len()];
+            for j in 0..n {
+                for p in self.col_ptr[j]..self.col_ptr[j + 1] {
+                    let i = self.row_idx[p];
+                    pos[fill[i]] = p;
+                    fill[i] += 1;
+                }
+            }
+            pos
+        });
+        let mut y = vec![0.0; n];
+        y.par_chunks_mut(ROWS_PER_TASK)
+            .enumerate()
+            .for_each(|(c, out)| {
+                for (k, yi) in out.iter_mut().enumerate() {
+                    let i = c * ROWS_PER_TASK + k;
+                    let mut s = 0.0;
+                    for q in self.col_ptr[i]..self.col_ptr[i + 1] {
+                        let vj = v[self.row_idx[q]];
+                        if vj != 0.0 {
+                            s += values[tpos[q]] * vj;
+                        }
+                    }
+                    *yi = s;
+                }
+            });
+        y
+    }
+
+    /// The sequential column sweep `y = A v` that [`Self::matvec`] reproduces (tests).
+    #[cfg(test)]
+    pub fn matvec_serial(&self, values: &[f64], v: &[f64]) -> Vec<f64> {
         let mut y = vec![0.0; self.ndof()];
         for (j, &vj) in v.iter().enumerate().take(self.ndof()) {
             if vj == 0.0 {
@@ -544,7 +595,30 @@ impl<'a> System<'a> {
     /// Numeric Cholesky of K (symbolic analysis reused), or with [`Self::use_cg`] the
     /// multigrid hierarchy of K for CG. `None` when K is not positive definite (for CG: when
     /// the hierarchy finds it singular).
-    pub fn cholesky(&self, k_values: &[f64]) -> Result<Option<Chol>, RestShapeError> {
+    ///
+    /// The solver of the previous call is reused when `k_values` equal its K bit for bit (the
+    /// setup check on the observed shape and the first step of either solver both need
+    /// K(P̃); at 1M tets one multigrid setup is several seconds).
+    pub fn cholesky(&self, k_values: &[f64]) -> Result<Option<Arc<Chol>>, RestShapeError> {
+        let mut last = self.last_solver.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some((k, c)) = last.as_ref() {
+            if k.len() == k_values.len()
+                && k.iter()
+                    .zip(k_values)
+                    .all(|(a, b)| a.to_bits() == b.to_bits())
+            {
+                return Ok(Some(Arc::clone(c)));
+            }
+        }
+        *last = None;
+        let built = self.build_solver(k_values)?.map(Arc::new);
+        if let Some(c) = &built {
+            *last = Some((k_values.to_vec(), Arc::clone(c)));
+        }
+        Ok(built)
+    }
+
+    fn build_solver(&self, k_values: &[f64]) -> Result<Option<Chol>, RestShapeError> {
         self.counters.factorizations.fetch_add(1, Ordering::Relaxed);
         if let Some(cg) = &self.cg {
             use softgrasp_fem::iterative::amg::{AmgHierarchy, AmgSettings};
@@ -560,14 +634,13 @@ impl<'a> System<'a> {
             )
             .map_err(|reason| RestShapeError::Factorization { reason })?;
             return match AmgHierarchy::new(
-                a.clone(),
+                a,
                 cg.blocks.clone(),
                 cg.nullspace.clone(),
                 cg.modes,
                 &AmgSettings::default(),
             ) {
                 Ok(amg) => Ok(Some(Chol::Cg(Box::new(CgK {
-                    a,
                     amg,
                     counters: Arc::clone(&self.counters),
                 })))),
@@ -625,9 +698,8 @@ pub(crate) enum Chol {
     Cg(Box<CgK>),
 }
 
-/// K and its multigrid hierarchy.
+/// K (the hierarchy's finest level) and its multigrid hierarchy.
 pub(crate) struct CgK {
-    a: softgrasp_fem::iterative::csr::CsrMatrix,
     amg: softgrasp_fem::iterative::amg::AmgHierarchy,
     counters: Arc<Counters>,
 }
@@ -644,8 +716,12 @@ impl Chol {
             }
             Chol::Cg(c) => {
                 let mut x = vec![0.0; rhs.len()];
+                let a = c
+                    .amg
+                    .matrix(0)
+                    .unwrap_or_else(|| unreachable!("level 0 exists"));
                 let info = softgrasp_fem::iterative::pcg(
-                    &c.a,
+                    a,
                     rhs,
                     &mut x,
                     |r, z| match c.amg.apply(r) {
@@ -823,14 +899,69 @@ mod tests {
         let mut cg = System::new(&mesh, &mat, &fixed, [0.0, 0.0, -9.8], observed).unwrap();
         cg.use_cg(&fixed).unwrap();
         let k = cg.assemble_k(&mesh.nodes).unwrap();
-        assert!(matches!(cg.cholesky(&k).unwrap(), Some(Chol::Cg(_))));
+        assert!(matches!(
+            cg.cholesky(&k).unwrap().as_deref(),
+            Some(Chol::Cg(_))
+        ));
         assert!(cg.sym_llt.get().is_none());
+        // The same K again: the hierarchy is reused, not rebuilt; another K: a new one.
+        let before = cg.counters.stats();
+        let a = cg.cholesky(&k).unwrap().unwrap();
+        let b = cg.cholesky(&k).unwrap().unwrap();
+        assert!(Arc::ptr_eq(&a, &b));
+        let mut k2 = k.clone();
+        k2[0] *= 1.5;
+        let c = cg.cholesky(&k2).unwrap().unwrap();
+        assert!(!Arc::ptr_eq(&a, &c));
+        let after = cg.counters.stats();
+        assert_eq!(after.factorizations, before.factorizations + 1);
         let direct = System::new(&mesh, &mat, &fixed, [0.0, 0.0, -9.8], observed).unwrap();
         assert!(direct.sym_llt.get().is_none());
         assert!(matches!(
-            direct.cholesky(&k).unwrap(),
+            direct.cholesky(&k).unwrap().as_deref(),
             Some(Chol::Direct(_))
         ));
         assert!(direct.sym_llt.get().is_some());
+    }
+
+    #[test]
+    fn parallel_matvec_equals_the_column_sweep_bit_for_bit() {
+        let mesh = softgrasp_mesh::generate::tensor_box(
+            &softgrasp_mesh::generate::uniform_ticks(0.0, 0.1, 6),
+            &softgrasp_mesh::generate::uniform_ticks(0.0, 0.1, 5),
+            &softgrasp_mesh::generate::uniform_ticks(0.0, 0.2, 9),
+        );
+        let fixed: Vec<usize> = (0..mesh.nodes.len())
+            .filter(|&i| mesh.nodes[i][2] <= 1e-12)
+            .collect();
+        let mat = Material::new(3e3, 0.4, 960.0).unwrap();
+        let sys =
+            System::new(&mesh, &mat, &fixed, [0.0, 0.0, -9.8], GravityLoad::Observed).unwrap();
+        let n = sys.ndof();
+        // A non-symmetric matrix on the pattern (the Newton Jacobian's case) and a vector
+        // with zeros, deterministic pseudo-random values.
+        let mut z = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            z ^= z << 13;
+            z ^= z >> 7;
+            z ^= z << 17;
+            (z >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let values: Vec<f64> = (0..sys.nnz()).map(|_| next()).collect();
+        let v: Vec<f64> = (0..n)
+            .map(|i| if i % 7 == 3 { 0.0 } else { next() })
+            .collect();
+        let serial = sys.matvec_serial(&values, &v);
+        for threads in [1, 2, 3] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let y = pool.install(|| sys.matvec(&values, &v));
+            assert!(y
+                .iter()
+                .zip(&serial)
+                .all(|(a, b)| a.to_bits() == b.to_bits()));
+        }
     }
 }

@@ -664,15 +664,19 @@ fn linear_solve_stats_count_what_ran() {
         );
         match solver {
             SolverKind::FixedPoint => {
-                // β at Δ⁰, then one per iteration; K checked on P̃, then factorized per iterate
+                // β at Δ⁰, then one per iteration; K checked on P̃ (that hierarchy reused for
+                // β at Δ⁰, the same K), then one per iterate
                 assert_eq!(s.cg_solves, c.iterations + 1, "{s:?}");
-                assert_eq!(s.factorizations, c.iterations + 2, "{s:?}");
+                assert_eq!(s.factorizations, c.iterations + 1, "{s:?}");
                 assert_eq!((s.gmres_solves, s.gmres_iterations), (0, 0));
             }
             SolverKind::Newton => {
                 assert!(s.gmres_solves >= c.iterations, "{s:?}");
                 assert!(s.gmres_iterations >= s.gmres_solves, "{s:?}");
                 assert!(d.gmres_solves >= 1, "{d:?}");
+                // K checked on P̃ (reused by the first step), one per further step, one for
+                // the in-loop forward estimate
+                assert_eq!(s.factorizations, c.iterations + 1, "{s:?}");
             }
         }
     }
