@@ -453,45 +453,6 @@ fn cg_is_deterministic_across_thread_counts() {
     assert!(u1.iter().zip(&u2).all(|(a, b)| a.to_bits() == b.to_bits()));
 }
 
-/// The ℓ1 hybrid Gauss–Seidel smoother (levels of ≥ 32 768 dofs, four parts run in
-/// parallel): bit-identical for 1, 2 and 3 threads, the iteration count stays in the
-/// mesh-independent range of the sequential smoother (a 70k-tet column, 39k free dofs), and
-/// the solution agrees with the Cholesky one.
-#[test]
-fn hybrid_smoother_is_deterministic_and_keeps_iterations_bounded() {
-    let mesh = box_mesh([0.1, 0.1, 0.2], [18, 18, 36]);
-    let m = Material::new(1.0e6, 0.3, 1000.0).unwrap();
-    let k = assemble_stiffness(&mesh, &m).unwrap();
-    let mut fixed = FixedDofs::for_mesh(&mesh);
-    fixed.fix_plane(2, 0.0, 1e-9).unwrap();
-    let g = lumped_gravity(&mesh, m.density, [0.0, 0.0, -9.8]);
-    let run = |threads: usize| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap()
-            .install(|| {
-                let sys = IterativeSystem::new(&k, &fixed, &CgSettings::default()).unwrap();
-                let h = sys.amg().unwrap();
-                assert!(h.level_sizes()[0] >= 32_768, "{:?}", h.level_sizes());
-                assert_eq!(h.smoother_parts(0), Some(4));
-                assert_eq!(h.smoother_parts(1), Some(1), "{:?}", h.level_sizes());
-                sys.solve(&g).unwrap()
-            })
-    };
-    let (u1, i1) = run(1);
-    for threads in [2, 3] {
-        let (u, i) = run(threads);
-        assert_eq!(i, i1);
-        assert!(u1.iter().zip(&u).all(|(a, b)| a.to_bits() == b.to_bits()));
-    }
-    eprintln!("column 18×18×36: {} iterations", i1.iterations);
-    // 30 here (the sequential smoother: 29); the 35k-tet cube of the refinement test: 28.
-    assert!(i1.iterations <= 40, "{} iterations", i1.iterations);
-    let ud = ReducedSystem::new(&k, &fixed).unwrap().solve(&g).unwrap();
-    assert!(rel_diff(&u1, &ud) <= 1e-8, "{:e}", rel_diff(&u1, &ud));
-}
-
 /// Plane stress (2 dofs per node, 3 rigid modes): a cantilever plate under its weight.
 #[test]
 fn cg_matches_direct_in_2d() {

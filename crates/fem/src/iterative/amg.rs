@@ -29,11 +29,9 @@
 //!
 //! The V-cycle smooths with `ν` forward Gauss–Seidel sweeps before the coarse correction and
 //! `ν` backward sweeps after it, so the cycle is a symmetric positive definite operator, as
-//! conjugate gradients need. On levels of at least 32 768 dofs the sweeps are the ℓ1 hybrid
-//! Gauss–Seidel of Baker, Falgout, Kolev & Yang (2011) on four contiguous row parts run in
-//! parallel ([`HybridGs`]); smaller levels (and orderings too poorly local for it) use the
-//! sequential sweep. Products, transposes and the Galerkin product run on the pool split by
-//! rows, so the hierarchy and every cycle are bit-identical whatever the number of threads.
+//! conjugate gradients need. Gauss–Seidel is sequential; products, transposes and the
+//! Galerkin product run on the rayon pool split by rows, so the hierarchy and every cycle are
+//! bit-identical whatever the number of threads.
 //!
 //! Why hand-written: no well-kept Rust crate provides smoothed aggregation for elasticity.
 //! A docs.rs search (December 2026) finds AMG in young or broad toolkits (scirs2-sparse,
@@ -47,7 +45,6 @@ use crate::FemError;
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt;
 use faer::{Conj, Mat, MatMut, Par};
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// Largest coarsest level that is factorized densely (a dense Cholesky of this size takes
@@ -123,8 +120,6 @@ struct Level {
     inv_diag: Vec<f64>,
     nullspace: Vec<f64>,
     transfer: Option<Transfer>,
-    /// The ℓ1 hybrid Gauss–Seidel smoother (`None`: sequential sweeps).
-    hybrid: Option<HybridGs>,
 }
 
 #[derive(Debug)]
@@ -189,13 +184,11 @@ impl AmgHierarchy {
             let n = a.nrows();
             let inv_diag = inverse_diagonal(&a, levels.len())?;
             if n <= settings.coarse_size || levels.len() + 1 >= settings.max_levels {
-                let hybrid = HybridGs::new(&a, &blocks, &inv_diag);
                 levels.push(Level {
                     a,
                     inv_diag,
                     nullspace,
                     transfer: None,
-                    hybrid,
                 });
                 break;
             }
@@ -203,13 +196,11 @@ impl AmgHierarchy {
             let (t, bc, cblocks) = tentative(&blocks, &nullspace, modes, &agg_of, n_agg);
             let nc = t.ncols();
             if nc == 0 || 5 * nc > 4 * n {
-                let hybrid = HybridGs::new(&a, &blocks, &inv_diag);
                 levels.push(Level {
                     a,
                     inv_diag,
                     nullspace,
                     transfer: None,
-                    hybrid,
                 });
                 break;
             }
@@ -226,12 +217,10 @@ impl AmgHierarchy {
             let ap = a.matmul(&p).map_err(invalid)?;
             let ac = r.matmul(&ap).map_err(invalid)?.symmetrized();
             drop(ap);
-            let hybrid = HybridGs::new(&a, &blocks, &inv_diag);
             levels.push(Level {
                 a,
                 inv_diag,
                 nullspace,
-                hybrid,
                 transfer: Some(Transfer {
                     tentative: t,
                     p,
@@ -358,17 +347,17 @@ impl AmgHierarchy {
                 }
                 Coarse::Sweeps(k) => {
                     for _ in 0..*k {
-                        lev.sweep(b, x, true);
+                        gauss_seidel(&lev.a, &lev.inv_diag, b, x, true);
                     }
                     for _ in 0..*k {
-                        lev.sweep(b, x, false);
+                        gauss_seidel(&lev.a, &lev.inv_diag, b, x, false);
                     }
                 }
             }
             return;
         };
         for _ in 0..self.sweeps {
-            lev.sweep(b, x, true);
+            gauss_seidel(&lev.a, &lev.inv_diag, b, x, true);
         }
         let n = b.len();
         let mut res = vec![0.0; n];
@@ -386,135 +375,8 @@ impl AmgHierarchy {
             *xi += ci;
         }
         for _ in 0..self.sweeps {
-            lev.sweep(b, x, false);
+            gauss_seidel(&lev.a, &lev.inv_diag, b, x, false);
         }
-    }
-
-    /// Number of parts of level `l`'s hybrid Gauss–Seidel smoother (1: the sequential
-    /// sweep), `None` past the coarsest level.
-    pub fn smoother_parts(&self, l: usize) -> Option<usize> {
-        self.levels
-            .get(l)
-            .map(|v| v.hybrid.as_ref().map_or(1, |h| h.bounds.len() - 1))
-    }
-}
-
-impl Level {
-    /// One Gauss–Seidel sweep: the ℓ1 hybrid one on large levels, sequential otherwise.
-    fn sweep(&self, b: &[f64], x: &mut [f64], forward: bool) {
-        match &self.hybrid {
-            Some(h) => h.sweep(&self.a, b, x, forward),
-            None => gauss_seidel(&self.a, &self.inv_diag, b, x, forward),
-        }
-    }
-}
-
-/// Parts of the hybrid smoother on large levels (a fixed count, so the partition and the
-/// result do not depend on the number of threads; 4 keeps two cores busy with balanced work).
-const HYBRID_PARTS: usize = 4;
-/// Least rows per part: smaller levels are smoothed by the sequential sweep.
-const HYBRID_MIN_ROWS_PER_PART: usize = 8192;
-/// Largest share of rows coupled to another part (poorly local orderings fall back to the
-/// sequential sweep, whose smoothing does not depend on the ordering's locality).
-const HYBRID_MAX_BOUNDARY_SHARE: f64 = 0.35;
-
-/// The ℓ1 hybrid Gauss–Seidel smoother (Baker, Falgout, Kolev & Yang 2011, "Multigrid
-/// smoothers for ultraparallel computing", SISC 33): the rows are split into
-/// [`HYBRID_PARTS`] contiguous parts (at dof-block boundaries); each part runs Gauss–Seidel
-/// on its own rows with the values of the other parts frozen at the start of the sweep, the
-/// parts in parallel, and a row coupled to other parts divides by `a_ii + Σ_{j∉part} |a_ij|`
-/// instead of `a_ii` — the ℓ1 term that keeps the hybrid smoother convergent for any
-/// symmetric positive definite `A` (plain hybrid Gauss–Seidel is not). The backward sweep is
-/// the adjoint of the forward one (same parts, rows descending), so the V-cycle stays
-/// symmetric positive definite. Rows not coupled to another part see exactly the sequential
-/// sweep. The partition depends on the matrix only, each row's sum runs in a fixed order:
-/// the sweep is bit-identical whatever the number of threads.
-#[derive(Debug)]
-struct HybridGs {
-    /// Part boundaries (rows), from 0 to n.
-    bounds: Vec<usize>,
-    /// `1 / (a_ii + Σ_{j∉part(i)} |a_ij|)`.
-    inv_diag_l1: Vec<f64>,
-}
-
-impl HybridGs {
-    /// The hybrid smoother of `a` with dof blocks `blocks`, or `None` when the level is too
-    /// small or too poorly ordered (then it is smoothed by the sequential sweep).
-    fn new(a: &CsrMatrix, blocks: &[usize], inv_diag: &[f64]) -> Option<HybridGs> {
-        let n = a.nrows();
-        if n < HYBRID_PARTS * HYBRID_MIN_ROWS_PER_PART {
-            return None;
-        }
-        let mut bounds = vec![0usize];
-        for k in 1..HYBRID_PARTS {
-            let target = k * n / HYBRID_PARTS;
-            let at = blocks[blocks
-                .partition_point(|&b| b < target)
-                .min(blocks.len() - 1)];
-            if at > *bounds.last().unwrap_or(&0) && at < n {
-                bounds.push(at);
-            }
-        }
-        bounds.push(n);
-        let mut inv_diag_l1 = inv_diag.to_vec();
-        let mut boundary = 0usize;
-        for w in bounds.windows(2) {
-            let (s, e) = (w[0], w[1]);
-            for (i, d) in inv_diag_l1.iter_mut().enumerate().take(e).skip(s) {
-                let (c, v) = a.row(i);
-                let off: f64 = c
-                    .iter()
-                    .zip(v)
-                    .filter(|(&j, _)| j < s || j >= e)
-                    .map(|(_, x)| x.abs())
-                    .sum();
-                if off > 0.0 {
-                    boundary += 1;
-                    *d = 1.0 / (1.0 / inv_diag[i] + off);
-                }
-            }
-        }
-        if bounds.len() < 3 || boundary as f64 > HYBRID_MAX_BOUNDARY_SHARE * n as f64 {
-            return None;
-        }
-        Some(HybridGs {
-            bounds,
-            inv_diag_l1,
-        })
-    }
-
-    /// One hybrid sweep, forward (rows ascending within each part) or backward.
-    fn sweep(&self, a: &CsrMatrix, b: &[f64], x: &mut [f64], forward: bool) {
-        let old = x.to_vec();
-        let mut parts = Vec::with_capacity(self.bounds.len() - 1);
-        let mut rest = x;
-        for w in self.bounds.windows(2) {
-            let (head, tail) = rest.split_at_mut(w[1] - w[0]);
-            parts.push((w[0], head));
-            rest = tail;
-        }
-        let (old, inv) = (&old, &self.inv_diag_l1);
-        parts.into_par_iter().for_each(|(s, xp)| {
-            let e = s + xp.len();
-            let mut step = |i: usize| {
-                let (c, v) = a.row(i);
-                let mut acc = b[i];
-                for (&j, &aij) in c.iter().zip(v) {
-                    let xj = if (s..e).contains(&j) {
-                        xp[j - s]
-                    } else {
-                        old[j]
-                    };
-                    acc -= aij * xj;
-                }
-                xp[i - s] += acc * inv[i];
-            };
-            if forward {
-                (s..e).for_each(&mut step);
-            } else {
-                (s..e).rev().for_each(&mut step);
-            }
-        });
     }
 }
 

@@ -18,9 +18,8 @@
 //! ([`FemError::NotConverged`]) naming the residual reached — never a silent result.
 //!
 //! Determinism: mat-vecs split by rows and dot products summed over fixed chunks in order
-//! ([`csr`]), the multigrid setup and cycle likewise, the parallel (ℓ1 hybrid) Gauss–Seidel
-//! on fixed row parts ([`amg`]): the iterates are bit-identical whatever the number of
-//! threads.
+//! ([`csr`]), the multigrid setup and cycle likewise, Gauss–Seidel sequential: the iterates
+//! are bit-identical whatever the number of threads.
 
 pub mod amg;
 pub mod csr;
