@@ -133,7 +133,7 @@ pub fn recover(
             element: i.element,
             volume: observed.tet_volume(i.element),
         })?;
-    if sys.cholesky(&k0)?.is_none() {
+    if sys.cholesky_kept(&k0)?.is_none() {
         return Err(RestShapeError::Singular {
             reason: "K on the observed shape is not positive definite: some part of the mesh is \
                      not held by the fixed nodes (a rigid motion is free)"

@@ -54,10 +54,11 @@ pub(crate) struct System<'a> {
     /// For column i's entry p (row j): the position of entry (i, j) in column j, so that row
     /// i of a pattern matrix is read in [`Self::matvec`] (the pattern is symmetric); built on
     /// first use.
-    transpose_pos: std::sync::OnceLock<Vec<usize>>,
-    /// The last solver built by [`Self::cholesky`] with its K values, reused when the same K
-    /// comes again (the setup check and the first step of the solvers share K(P̃)).
-    last_solver: std::sync::Mutex<Option<(Vec<f64>, Arc<Chol>)>>,
+    transpose_pos: std::sync::OnceLock<Vec<u32>>,
+    /// The solver kept by [`Self::cholesky_kept`] with its K values, handed out by the next
+    /// [`Self::cholesky`] when it gets the same K.
+    /// (K's values: `None` on the CG path, where the hierarchy holds them.)
+    last_solver: std::sync::Mutex<Option<(Option<Vec<f64>>, Arc<Chol>)>>,
     /// Set: solves with K go through CG + AMG (node blocks, rigid-body near-null space).
     cg: Option<CgContext>,
     /// Counts of the linear solves (shared with the solvers built from this system).
@@ -514,15 +515,18 @@ impl<'a> System<'a> {
     pub fn matvec(&self, values: &[f64], v: &[f64]) -> Vec<f64> {
         const ROWS_PER_TASK: usize = 512;
         let n = self.ndof();
+        if self.row_idx.len() > u32::MAX as usize {
+            return self.matvec_serial(values, v);
+        }
         let tpos = self.transpose_pos.get_or_init(|| {
             // Column j's rows ascend; walking the columns in order fills each row's list in
             // ascending column order.
             let mut fill: Vec<usize> = self.col_ptr[..n].to_vec();
-            let mut pos = vec![0usize; self.row_idx.len()];
+            let mut pos = vec![0u32; self.row_idx.len()];
             for j in 0..n {
                 for p in self.col_ptr[j]..self.col_ptr[j + 1] {
                     let i = self.row_idx[p];
-                    pos[fill[i]] = p;
+                    pos[fill[i]] = p as u32;
                     fill[i] += 1;
                 }
             }
@@ -538,7 +542,7 @@ impl<'a> System<'a> {
                     for q in self.col_ptr[i]..self.col_ptr[i + 1] {
                         let vj = v[self.row_idx[q]];
                         if vj != 0.0 {
-                            s += values[tpos[q]] * vj;
+                            s += values[tpos[q] as usize] * vj;
                         }
                     }
                     *yi = s;
@@ -547,8 +551,8 @@ impl<'a> System<'a> {
         y
     }
 
-    /// The sequential column sweep `y = A v` that [`Self::matvec`] reproduces (tests).
-    #[cfg(test)]
+    /// The sequential column sweep `y = A v` that [`Self::matvec`] reproduces (used for
+    /// patterns of more than 2³² entries, and by the tests).
     pub fn matvec_serial(&self, values: &[f64], v: &[f64]) -> Vec<f64> {
         let mut y = vec![0.0; self.ndof()];
         for (j, &vj) in v.iter().enumerate().take(self.ndof()) {
@@ -596,26 +600,46 @@ impl<'a> System<'a> {
     /// multigrid hierarchy of K for CG. `None` when K is not positive definite (for CG: when
     /// the hierarchy finds it singular).
     ///
-    /// The solver of the previous call is reused when `k_values` equal its K bit for bit (the
-    /// setup check on the observed shape and the first step of either solver both need
-    /// K(P̃); at 1M tets one multigrid setup is several seconds).
+    /// A solver kept by [`Self::cholesky_kept`] is handed out (once) instead of a new one when
+    /// `k_values` equal its K bit for bit.
     pub fn cholesky(&self, k_values: &[f64]) -> Result<Option<Arc<Chol>>, RestShapeError> {
-        let mut last = self.last_solver.lock().unwrap_or_else(|e| e.into_inner());
-        if let Some((k, c)) = last.as_ref() {
+        let kept = self
+            .last_solver
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .take();
+        if let Some((k, c)) = kept {
+            // On the CG path the hierarchy's finest matrix holds K's values (no copy kept).
+            let k = match (&k, &*c) {
+                (Some(k), _) => k.as_slice(),
+                (None, Chol::Cg(cg)) => cg.amg.matrix(0).map_or(&[][..], |a| a.values()),
+                (None, Chol::Direct(_)) => &[][..],
+            };
             if k.len() == k_values.len()
                 && k.iter()
                     .zip(k_values)
                     .all(|(a, b)| a.to_bits() == b.to_bits())
             {
-                return Ok(Some(Arc::clone(c)));
+                return Ok(Some(c));
             }
         }
-        *last = None;
-        let built = self.build_solver(k_values)?.map(Arc::new);
-        if let Some(c) = &built {
-            *last = Some((k_values.to_vec(), Arc::clone(c)));
+        Ok(self.build_solver(k_values)?.map(Arc::new))
+    }
+
+    /// [`Self::cholesky`], the solver also kept for the next call with the same K (the setup
+    /// check on the observed shape and the first step of either solver both need K(P̃); at 1M
+    /// tets one multigrid setup is several seconds). Only one is kept, and only until that
+    /// next call, so no hierarchy outlives its use.
+    pub fn cholesky_kept(&self, k_values: &[f64]) -> Result<Option<Arc<Chol>>, RestShapeError> {
+        let c = self.cholesky(k_values)?;
+        if let Some(c) = &c {
+            let k = match &**c {
+                Chol::Cg(_) => None,
+                Chol::Direct(_) => Some(k_values.to_vec()),
+            };
+            *self.last_solver.lock().unwrap_or_else(|e| e.into_inner()) = Some((k, Arc::clone(c)));
         }
-        Ok(built)
+        Ok(c)
     }
 
     fn build_solver(&self, k_values: &[f64]) -> Result<Option<Chol>, RestShapeError> {
@@ -904,17 +928,21 @@ mod tests {
             Some(Chol::Cg(_))
         ));
         assert!(cg.sym_llt.get().is_none());
-        // The same K again: the hierarchy is reused, not rebuilt; another K: a new one.
+        // A kept hierarchy is handed out once for the same K, not rebuilt; then, or for
+        // another K, a new one is built.
         let before = cg.counters.stats();
-        let a = cg.cholesky(&k).unwrap().unwrap();
+        let a = cg.cholesky_kept(&k).unwrap().unwrap();
         let b = cg.cholesky(&k).unwrap().unwrap();
         assert!(Arc::ptr_eq(&a, &b));
+        let c = cg.cholesky(&k).unwrap().unwrap();
+        assert!(!Arc::ptr_eq(&a, &c));
+        let _kept = cg.cholesky_kept(&k).unwrap().unwrap();
         let mut k2 = k.clone();
         k2[0] *= 1.5;
-        let c = cg.cholesky(&k2).unwrap().unwrap();
-        assert!(!Arc::ptr_eq(&a, &c));
+        let d = cg.cholesky(&k2).unwrap().unwrap();
+        assert!(!Arc::ptr_eq(&a, &d));
         let after = cg.counters.stats();
-        assert_eq!(after.factorizations, before.factorizations + 1);
+        assert_eq!(after.factorizations, before.factorizations + 4);
         let direct = System::new(&mesh, &mat, &fixed, [0.0, 0.0, -9.8], observed).unwrap();
         assert!(direct.sym_llt.get().is_none());
         assert!(matches!(
