@@ -30,6 +30,9 @@ pub(crate) struct Inverted {
 /// Jacobian values, K values (empty unless requested) and the residual.
 pub(crate) type NewtonParts = (Vec<f64>, Vec<f64>, Vec<f64>);
 
+/// A kept solver and, on the direct path, the K values it was built from.
+type KeptSolver = (Option<Vec<f64>>, Arc<Chol>);
+
 pub(crate) struct System<'a> {
     pub mesh: &'a TetMesh,
     pub lambda: f64,
@@ -58,7 +61,7 @@ pub(crate) struct System<'a> {
     /// The solver kept by [`Self::cholesky_kept`] with its K values, handed out by the next
     /// [`Self::cholesky`] when it gets the same K.
     /// (K's values: `None` on the CG path, where the hierarchy holds them.)
-    last_solver: std::sync::Mutex<Option<(Option<Vec<f64>>, Arc<Chol>)>>,
+    last_solver: std::sync::Mutex<Option<KeptSolver>>,
     /// Set: solves with K go through CG + AMG (node blocks, rigid-body near-null space).
     cg: Option<CgContext>,
     /// Counts of the linear solves (shared with the solvers built from this system).
