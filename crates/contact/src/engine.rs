@@ -50,11 +50,6 @@ use linalg::{anderson_mix, finite_solution};
 pub use settings::Settings;
 pub use state::*;
 
-/// Whether the engine's debug trace is on (`SOFTGRASP_CONTACT_DEBUG`).
-fn debug_on() -> bool {
-    std::env::var_os("SOFTGRASP_CONTACT_DEBUG").is_some()
-}
-
 /// Internal: what the incremental fallback of a stage gave.
 enum IncrementOutcome<const D: usize> {
     /// An increment converged: its end state.
@@ -867,7 +862,7 @@ impl<const D: usize> Engine<D> {
         let (sol, last_step) =
             self.solve_dirs(st, None, &mut geom, &dir_nodes, &omega_nodes, stage, solves)?;
         if last_step > 1e-6 {
-            if debug_on() {
+            if self.settings.trace {
                 eprintln!(
                     "   rate problem: direction Newton failed (last step {last_step:e}; {} fresh, {} turning)",
                     dir_nodes.len(),
@@ -1523,7 +1518,7 @@ impl<const D: usize> Engine<D> {
                     }
                 }
             }
-            if debug_on() {
+            if self.settings.trace {
                 let na = st.contacts.iter().filter(|c| c.mode != Mode::Free).count();
                 let ns = st
                     .contacts
@@ -1887,7 +1882,7 @@ impl<const D: usize> Engine<D> {
                     Err(_) => return None,
                 };
             if dstep > 1e-6 {
-                if debug_on() {
+                if self.settings.trace {
                     eprintln!("   direction Newton: last step {dstep:e}");
                 }
                 return None;
@@ -1928,7 +1923,7 @@ impl<const D: usize> Engine<D> {
             }
         }
         if !converged {
-            if debug_on() {
+            if self.settings.trace {
                 eprintln!("   geometry iteration did not converge");
             }
             return None;
@@ -1973,7 +1968,7 @@ impl<const D: usize> Engine<D> {
             }
             let t1 = s1.contacts[a].slip_dir;
             if w.dot(&t1) < 0.0 {
-                if debug_on() {
+                if self.settings.trace {
                     eprintln!(
                         "   slip against its direction at node {}",
                         self.body.nodes[a]
@@ -1985,7 +1980,7 @@ impl<const D: usize> Engine<D> {
             let fresh =
                 st.contacts[a].force.norm() <= self.settings.force_tol * self.force_scale(st);
             if !fresh && angle(&t1, &t0) * friction_force(a) > self.settings.max_slip_turn * fmax {
-                if debug_on() {
+                if self.settings.trace {
                     eprintln!(
                         "   slip direction of node {} turns by {:e}",
                         self.body.nodes[a],
@@ -2166,7 +2161,7 @@ impl<const D: usize> Engine<D> {
         );
         // An accepted increment: its events join the stage's.
         let accept = |inc: increment::Increment<D>, events: &mut Vec<Event>, t: f64, h: f64| {
-            if debug_on() {
+            if self.settings.trace {
                 eprintln!("increment t={t:.6e} h={h:.3e}: {} events", inc.events.len());
             }
             events.extend(inc.events);
@@ -2306,7 +2301,7 @@ impl<const D: usize> Engine<D> {
                 .min(self.settings.max_step)
                 .min(self.turn_step(st, &rates, stage));
             let accepted = self.locate(st, &rates, stage, h_full, &mut solves);
-            if debug_on() {
+            if self.settings.trace {
                 eprintln!(
                     "step: predicted event {h_ev:.3e}, tried {h_full:.3e}, accepted {:?}",
                     accepted.as_ref().map(|s| s.param - st.param)
@@ -2344,7 +2339,7 @@ impl<const D: usize> Engine<D> {
                     if !(inv.equilibrium <= 1e-6 && inv.resultant <= 1e-6) {
                         let ls = self.length_scale;
                         let runaway = s1.u.iter().any(|x| !(x.abs() <= 10.0 * ls));
-                        if debug_on() {
+                        if self.settings.trace {
                             eprintln!(
                                 "step rejected: equilibrium {:.2e}, resultant {:.2e}, runaway {runaway}",
                                 inv.equilibrium, inv.resultant
@@ -2442,7 +2437,7 @@ impl<const D: usize> Engine<D> {
             return false;
         };
         let (wv, a, kind, wval) = self.worst_violation(&p);
-        if debug_on() && a != usize::MAX {
+        if self.settings.trace && a != usize::MAX {
             eprintln!(
                 "   stuck: worst violation {wv:e} (value {wval:e}) kind {kind} at node {} mode {:?}, probe h = {h_try:e}",
                 self.body.nodes[a], st.contacts[a].mode
@@ -2523,7 +2518,7 @@ impl<const D: usize> Engine<D> {
                 _ => None,
             };
             let Some(s1) = self.correct(st, rates, stage, h, guess, solves) else {
-                if debug_on() {
+                if self.settings.trace {
                     eprintln!("   corrector failed at h = {h:.3e}");
                 }
                 hi = h;

@@ -193,4 +193,14 @@ fn engine_tolerances_are_settings() {
     let s: softgrasp_contact::Settings = serde_json::from_str("{\"rate_tol\": 1e-7}").unwrap();
     assert_eq!(s.rate_tol, 1e-7);
     assert!(s.validate().is_ok());
+    // The trace is a setting too (off by default and then absent from dumps).
+    assert!(!d.trace);
+    assert!(!serde_json::to_string(&d).unwrap().contains("trace"));
+    let t: softgrasp_contact::Settings = serde_json::from_str("{\"trace\": true}").unwrap();
+    assert!(
+        t.trace
+            && serde_json::to_string(&t)
+                .unwrap()
+                .contains("\"trace\":true")
+    );
 }

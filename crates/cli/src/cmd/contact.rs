@@ -88,6 +88,10 @@ pub struct ReplayArgs {
     /// Output folder for the .vtu series of a 3D tet problem.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Print the engine's step-by-step trace to stderr (steps, mode searches, corrector and
+    /// increment failures): `Settings::trace` for this replay.
+    #[arg(long)]
+    pub trace: bool,
 }
 
 /// Deterministic results written to JSON.
@@ -273,7 +277,13 @@ fn indent(a: IndentArgs, ctx: &Ctx) -> anyhow::Result<ExitCode> {
 }
 
 fn replay(a: ReplayArgs, ctx: &Ctx) -> anyhow::Result<ExitCode> {
-    let prob = AnyProblem::read(&a.problem).context("reading the contact problem")?;
+    let mut prob = AnyProblem::read(&a.problem).context("reading the contact problem")?;
+    if a.trace {
+        match &mut prob {
+            AnyProblem::D3(p) => p.settings.trace = true,
+            AnyProblem::D2(p) => p.settings.trace = true,
+        }
+    }
     let t = Instant::now();
     match prob {
         AnyProblem::D3(p) => {

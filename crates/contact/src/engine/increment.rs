@@ -336,7 +336,7 @@ impl<const D: usize> Engine<D> {
                 && inv.cone <= 1e-9
                 && inv.penetration <= 1e-9)
             {
-                if debug_on() {
+                if self.settings.trace {
                     eprintln!("   increment h = {h:e}: end state off the invariants {inv:?}");
                 }
                 return Err(Stall::Diverged);
@@ -693,7 +693,7 @@ impl<const D: usize> Engine<D> {
             for it in 0..60 {
                 let res = ev.phi.iter().fold(0.0f64, |m, v| m.max(v.abs()));
                 let tol = tol_of(z);
-                if debug_on() {
+                if self.settings.trace {
                     let res_c = ev.phi[..na].iter().fold(0.0f64, |m, v| m.max(v.abs()));
                     let res_e = ev.phi[na..].iter().fold(0.0f64, |m, v| m.max(v.abs()));
                     let br: Vec<u8> = ev.blocks.iter().map(|b| b.2 as u8).collect();
@@ -775,7 +775,7 @@ impl<const D: usize> Engine<D> {
                                     lo / hi.max(1e-300)
                                 })
                                 .unwrap_or(0.0);
-                            if debug_on() {
+                            if self.settings.trace {
                                 eprintln!(
                                     "   increment Newton: line search failed (residual {res:e}, tol {tol:e}, {np} nodes, σ_min/σ_max {cond:e})"
                                 );
@@ -792,7 +792,7 @@ impl<const D: usize> Engine<D> {
                 *z = trial;
                 ev = e1;
             }
-            if debug_on() {
+            if self.settings.trace {
                 let res_c = ev.phi[..na].iter().fold(0.0f64, |m, v| m.max(v.abs()));
                 let res_e = ev.phi[na..].iter().fold(0.0f64, |m, v| m.max(v.abs()));
                 eprintln!(

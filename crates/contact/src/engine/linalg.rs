@@ -2,7 +2,7 @@
 //! its pivot ratio, the finiteness check of a solution, and Anderson mixing.
 use faer::Mat;
 
-use super::{debug_on, Engine, SolveFail};
+use super::{Engine, SolveFail};
 
 /// A dense solution with the flag of a singular system, refused when not finite.
 pub(super) fn finite_solution(x: Vec<f64>, singular: bool) -> Result<(Vec<f64>, bool), SolveFail> {
@@ -149,7 +149,7 @@ impl<const D: usize> Engine<D> {
         let x = if !singular {
             Mat::<f64>::from_fn(n, 1, |i, _| ys[i] * scale[i])
         } else {
-            if debug_on() {
+            if self.settings.trace {
                 eprintln!("   dense solve: singular ({n} rows, pivot ratio {ratio:e}), SVD");
             }
             let svd = a_mat.thin_svd().map_err(|_| SolveFail::Inconsistent)?;

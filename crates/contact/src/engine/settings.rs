@@ -61,6 +61,11 @@ pub struct Settings {
     /// Largest change of a slip angle in one Newton step of the slip-angle solve, rad
     /// (default: 0.5).
     pub max_angle_step: f64,
+    /// Print the engine's step-by-step trace to stderr: steps tried and accepted, mode
+    /// searches and their violations, corrector and increment failures (default: false;
+    /// `softgrasp contact replay --trace`).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub trace: bool,
 }
 
 impl Default for Settings {
@@ -85,6 +90,7 @@ impl Default for Settings {
             rate_tol: 1e-9,
             max_stuck_retries: 20,
             max_angle_step: 0.5,
+            trace: false,
         }
     }
 }
