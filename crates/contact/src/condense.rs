@@ -88,6 +88,30 @@ pub struct Condensed<const D: usize> {
     pub positions: Vec<SVector<f64, D>>,
 }
 
+/// `y += α A v` for a sparse `A` (column-compressed).
+fn sp_mul_add(a: &SparseColMat<usize, f64>, v: &[f64], alpha: f64, y: &mut [f64]) {
+    let r = a.as_ref();
+    let (cp, ri, val) = (r.symbolic().col_ptr(), r.symbolic().row_idx(), r.val());
+    for (j, &vj) in v.iter().enumerate() {
+        for p in cp[j]..cp[j + 1] {
+            y[ri[p]] += alpha * val[p] * vj;
+        }
+    }
+}
+
+/// `out += α Aᵀ y` for a sparse `A` (column-compressed).
+fn sp_mul_t_add(a: &SparseColMat<usize, f64>, y: &[f64], alpha: f64, out: &mut [f64]) {
+    let r = a.as_ref();
+    let (cp, ri, val) = (r.symbolic().col_ptr(), r.symbolic().row_idx(), r.val());
+    for (j, o) in out.iter_mut().enumerate() {
+        let mut acc = 0.0;
+        for p in cp[j]..cp[j + 1] {
+            acc += val[p] * y[ri[p]];
+        }
+        *o += alpha * acc;
+    }
+}
+
 /// A full-length load condensed onto the candidates ([`Condensed::condense_load`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct CondensedLoad {
@@ -374,13 +398,7 @@ impl<const D: usize> ElasticBody<D> {
             let mut y = Mat::<f64>::from_fn(ni, 1, |i, _| load_i[i]);
             llt.solve_in_place(y.as_mut());
             kappa = (0..ni).map(|i| load_i[i] * y[(i, 0)]).sum();
-            for (r, fr) in fhat.iter_mut().enumerate() {
-                let mut acc = 0.0;
-                for p in kcp[r]..kcp[r + 1] {
-                    acc += kv[p] * y[(kri[p], 0)];
-                }
-                *fr -= acc;
-            }
+            sp_mul_t_add(&kic, y.col_as_slice(0), -1.0, &mut fhat);
             (Some(llt), Some(kic))
         } else {
             (None, None)
@@ -507,31 +525,12 @@ impl<const D: usize> Condensed<D> {
     /// `S` is never formed as a kept matrix).
     pub fn apply_schur(&self, v: &[f64]) -> Vec<f64> {
         let mut out = vec![0.0; self.m];
-        let r = self.k_cc.as_ref();
-        let (cp, ri, val) = (r.symbolic().col_ptr(), r.symbolic().row_idx(), r.val());
-        for (j, &vj) in v.iter().enumerate() {
-            for p in cp[j]..cp[j + 1] {
-                out[ri[p]] += val[p] * vj;
-            }
-        }
+        sp_mul_add(&self.k_cc, v, 1.0, &mut out);
         if let (Some(llt), Some(kic)) = (&self.llt, &self.k_ic) {
-            let ni = self.global_i.len();
-            let r = kic.as_ref();
-            let (cp, ri, val) = (r.symbolic().col_ptr(), r.symbolic().row_idx(), r.val());
-            let mut y = Mat::<f64>::zeros(ni, 1);
-            for (j, &vj) in v.iter().enumerate() {
-                for p in cp[j]..cp[j + 1] {
-                    y[(ri[p], 0)] += val[p] * vj;
-                }
-            }
+            let mut y = Mat::<f64>::zeros(self.global_i.len(), 1);
+            sp_mul_add(kic, v, 1.0, y.col_as_slice_mut(0));
             llt.solve_in_place(y.as_mut());
-            for (j, o) in out.iter_mut().enumerate() {
-                let mut acc = 0.0;
-                for p in cp[j]..cp[j + 1] {
-                    acc += val[p] * y[(ri[p], 0)];
-                }
-                *o -= acc;
-            }
+            sp_mul_t_add(kic, y.col_as_slice(0), -1.0, &mut out);
         }
         out
     }
@@ -579,15 +578,7 @@ impl<const D: usize> Condensed<D> {
                 };
                 lambda * self.load_i[i] + extra
             });
-            let r = kic.as_ref();
-            let cp = r.symbolic().col_ptr();
-            let ri = r.symbolic().row_idx();
-            let v = r.val();
-            for (j, &uj) in u_c.iter().enumerate() {
-                for p in cp[j]..cp[j + 1] {
-                    rhs[(ri[p], 0)] -= v[p] * uj;
-                }
-            }
+            sp_mul_add(kic, u_c, -1.0, rhs.col_as_slice_mut(0));
             let x = llt.solve(&rhs);
             for (k, &g) in self.global_i.iter().enumerate() {
                 u[g] = x[(k, 0)];
@@ -625,15 +616,7 @@ impl<const D: usize> Condensed<D> {
             llt.solve_in_place(y.as_mut());
             kappa[0] = (0..e_i.len()).map(|i| self.load_i[i] * y[(i, 0)]).sum();
             kappa[1] = (0..e_i.len()).map(|i| e_i[i] * y[(i, 0)]).sum();
-            let r = kic.as_ref();
-            let cp = r.symbolic().col_ptr();
-            let ri = r.symbolic().row_idx();
-            let v = r.val();
-            for (j, h) in hat.iter_mut().enumerate() {
-                for p in cp[j]..cp[j + 1] {
-                    *h -= v[p] * y[(ri[p], 0)];
-                }
-            }
+            sp_mul_t_add(kic, y.col_as_slice(0), -1.0, &mut hat);
         }
         Ok(CondensedLoad { hat, kappa })
     }

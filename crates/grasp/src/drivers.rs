@@ -346,7 +346,7 @@ pub fn margin_test<const D: usize>(
     let fingers = run.fingers();
     let groups = run.finger_groups();
     let mut st = run.st.clone();
-    let st0 = run.st.clone();
+    let st0 = &run.st;
     let mut script = run.script.clone();
     // Only steps that leave the engine as it is: tests of one run can go in parallel.
     let steps = [
@@ -385,7 +385,7 @@ pub fn margin_test<const D: usize>(
         // Stopped by the slip (motion) limit, not by a finger slipping as a whole.
         let moved = (0..st.contacts.len())
             .filter(|&a| motion.is_some() || st0.contacts[a].mode.obstacle().is_some())
-            .map(|a| (run.eng.position(&st, a) - run.eng.position(&st0, a)).norm())
+            .map(|a| (run.eng.position(&st, a) - run.eng.position(st0, a)).norm())
             .fold(0.0, f64::max);
         if moved >= motion.unwrap_or(slip) * (1.0 - 1e-9) {
             outcome = LiftOutcome::Slid { slip: moved };
