@@ -72,7 +72,7 @@ RADII = [0.005, 0.01, 0.02]
 OUTCOMES = ["lifted", "depth_limit", "no_force_closure", "unsupported", "slipped_during_lift",
             "solver_breakdown", "timeout", "bad_input", "crash", "no_json"]
 FIELDS = ["object", "edge", "tets", "candidates", "mu", "R", "outcome", "detail", "squeeze_depth_mm", "time_s",
-          "wall_s", "exit", "dump"]
+          "wall_s", "exit", "dump", "margin_breakdowns"]
 
 
 def floats(s):
@@ -135,7 +135,7 @@ def fmt(v):
     return str(v)
 
 
-def run_case(binary, o, e, mu, r, out, timeout):
+def run_case(binary, o, e, mu, r, out, timeout, extra=()):
     name = case_name(o, e, mu, r)
     jpath = os.path.join(out, "json", name + ".json")
     dpath = os.path.join(out, "dumps", name + ".json")
@@ -143,7 +143,7 @@ def run_case(binary, o, e, mu, r, out, timeout):
         if os.path.exists(p):
             os.remove(p)
     cmd = [binary, "pickup", "--object", o, "--edge", repr(e), "--mu", repr(mu), "--radius", repr(r),
-           "--json", jpath, "--dump", dpath, "--quiet"]
+           "--json", jpath, "--dump", dpath, "--quiet"] + list(extra)
     t0 = time.monotonic()
     p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
     try:
@@ -155,7 +155,8 @@ def run_case(binary, o, e, mu, r, out, timeout):
         rc = None
     wall = time.monotonic() - t0
     row = {"object": o, "edge": e, "mu": mu, "R": r, "wall_s": "%.2f" % wall, "exit": "" if rc is None else rc,
-           "detail": "", "candidates": "", "squeeze_depth_mm": "", "time_s": "", "dump": ""}
+           "detail": "", "candidates": "", "squeeze_depth_mm": "", "time_s": "", "dump": "",
+           "margin_breakdowns": ""}
     data = None
     if rc is not None and os.path.exists(jpath):
         try:
@@ -185,6 +186,11 @@ def run_case(binary, o, e, mu, r, out, timeout):
         elif res.get("steps"):
             # failed pickup: the deepest squeeze step reached
             row["squeeze_depth_mm"] = "(%.2f)" % (1e3 * max(s["depth"] for s in res["steps"]))
+        margins = res.get("margins")
+        if margins:
+            # margin tests that broke down (a lifted pickup's grasp margins, issue #10 item 7)
+            tests = margins.get("force", []) + margins.get("torque", [])
+            row["margin_breakdowns"] = sum(1 for t in tests if t.get("outcome") == "breakdown")
         t = data.get("timing", {}).get("time_s")
         row["time_s"] = "" if t is None else "%.2f" % t
     else:
@@ -221,6 +227,10 @@ def summary(rows, cmdline=None):
         counts = [sum(1 for r in rs if r["outcome"] == k) for k in seen]
         lines.append("| %s | %s | %d | %s |" % ("**all**" if o == "all" else o, size, len(rs),
                                              " | ".join(str(c) for c in counts)))
+    mb = [r for r in rows if r.get("margin_breakdowns") not in (None, "", "0")]
+    if any(r.get("margin_breakdowns") not in (None, "") for r in rows):
+        lines += ["", "Lifted pickups with a margin test that broke down: %d (%d tests)" % (
+            len(mb), sum(int(r["margin_breakdowns"]) for r in mb))]
     bd = [r for r in rows if r["outcome"] == "solver_breakdown"]
     lines += ["", "Solver breakdowns: %d" % len(bd), ""]
     if bd:
@@ -260,6 +270,8 @@ def main():
     ap.add_argument("--timeout", type=float, default=120.0, help="per-run wall-clock limit, s [%(default)s]")
     ap.add_argument("--out", default="out/pickup_sweep", help="output folder [%(default)s]")
     ap.add_argument("--resume", action="store_true", help="skip cases already in OUT/results.csv")
+    ap.add_argument("--pickup-arg", action="append", default=[], metavar="ARG",
+                    help="extra argument for every `pickup` run, repeatable (e.g. --pickup-arg=--no-margins)")
     ap.add_argument("--summary-only", action="store_true", help="summarise OUT/results.csv and exit")
     a = ap.parse_args()
 
@@ -303,7 +315,7 @@ def main():
         if (o, e, mu, r) in done:
             rows.append(done[(o, e, mu, r)])
             continue
-        row = run_case(binary, o, e, mu, r, a.out, a.timeout)
+        row = run_case(binary, o, e, mu, r, a.out, a.timeout, a.pickup_arg)
         row["tets"] = tets[(o, e)]
         rows.append(row)
         with open(csv_path, "a", newline="") as f:
