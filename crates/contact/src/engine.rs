@@ -33,7 +33,6 @@ use faer::Mat;
 use nalgebra::SVector;
 
 use std::collections::HashSet;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use crate::condense::Condensed;
 use crate::obstacle::Obstacle;
@@ -107,12 +106,8 @@ pub struct Engine<const D: usize> {
     pub settings: Settings,
     /// Length scale (bounding-box diagonal of the candidates, m).
     pub length_scale: f64,
-    /// Counters of the homotopy fallback: (successes, failures), cumulative.
-    homotopy_count: (AtomicUsize, AtomicUsize),
     /// Largest diagonal entry of the condensed stiffness (N/m).
     stiffness_scale: f64,
-    /// Cholesky factor of `M` on the stick dofs of the last partitioned solve (dofs, L).
-    stick_factor: std::sync::Mutex<Option<(Vec<usize>, Mat<f64>)>>,
 }
 
 fn tangential<const D: usize>(v: &SVector<f64, D>, n: &SVector<f64, D>) -> SVector<f64, D> {
@@ -169,12 +164,10 @@ impl<const D: usize> Engine<D> {
         let stiffness_scale = body.s_diag_max;
         Ok(Engine {
             stiffness_scale,
-            stick_factor: std::sync::Mutex::new(None),
             body,
             obstacles: obs,
             settings,
             length_scale,
-            homotopy_count: (AtomicUsize::new(0), AtomicUsize::new(0)),
         })
     }
 
@@ -696,12 +689,13 @@ impl<const D: usize> Engine<D> {
     /// matrix, or the Newton Jacobian that borders it). Rows of sticking nodes have `g = h =
     /// e_d`, so their block is the principal submatrix `M_FF` of the SPD `M` on their dofs, the
     /// same for every solve while the stick set is: with many of them it is factored once
-    /// (Cholesky, cached across solves) and the rest solved by its Schur complement,
+    /// (Cholesky, cached in the [`Workspace`] across the solves of a stage) and the rest solved by its Schur complement,
     /// `(J_VV − J_VF M_FF⁻¹ J_FV) z_V = b_V − J_VF M_FF⁻¹ b_F` (dense LU as in
     /// [`Self::dense_solve`]); otherwise, or when the Schur complement is singular, the whole
     /// system goes to [`Self::dense_solve_info`].
     fn solve_system(
         &self,
+        ws: &mut Workspace,
         a: &Mat<f64>,
         b: &[f64],
         lsq: bool,
@@ -729,7 +723,7 @@ impl<const D: usize> Engine<D> {
         }
         let vi: Vec<usize> = (0..n).filter(|&j| !is_f[j]).collect();
         let nv = vi.len();
-        let mut cache = self.stick_factor.lock().unwrap_or_else(|e| e.into_inner());
+        let cache = &mut ws.stick_factor;
         if cache.as_ref().map(|(d, _)| d != &fd).unwrap_or(true) {
             let minv = &self.body.minv;
             let mut l = Mat::<f64>::from_fn(nf, nf, |i, j| minv[(fd[i], fd[j])]);
@@ -747,7 +741,6 @@ impl<const D: usize> Engine<D> {
             .is_ok();
             if !ok {
                 *cache = None;
-                drop(cache);
                 return self.dense_solve_info(a, b, lsq);
             }
             *cache = Some((fd.clone(), l));
@@ -787,7 +780,6 @@ impl<const D: usize> Engine<D> {
             .dense_solve_info(&s_mat, &s_rhs, false)
             .unwrap_or((vec![], true));
         if singular {
-            drop(cache);
             return self.dense_solve_info(a, b, lsq);
         }
         // z_F = L⁻ᵀ (y − Y z_V).
@@ -818,12 +810,12 @@ impl<const D: usize> Engine<D> {
         st: &State<D>,
         rows: &[Row<D>],
         rhs: &Rhs,
-        solves: &mut usize,
+        ws: &mut Workspace,
     ) -> Result<Sol<D>, SolveFail> {
-        *solves += 1;
+        ws.solves += 1;
         let a_mat = self.saddle_matrix(rows);
         let (b, ul) = self.saddle_rhs(st, rows, rhs);
-        let x = self.solve_system(&a_mat, &b, false, rows)?.0;
+        let x = self.solve_system(ws, &a_mat, &b, false, rows)?.0;
         self.saddle_solution(st, rows, &x, &ul)
     }
 
@@ -831,7 +823,7 @@ impl<const D: usize> Engine<D> {
         &self,
         st: &State<D>,
         stage: &Stage<D>,
-        solves: &mut usize,
+        ws: &mut Workspace,
     ) -> Result<(Sol<D>, Vec<(usize, SVector<f64, D>)>), SolveFail> {
         let mut geom = self.state_geometry(st);
         // Fresh 3D slip nodes (zero force): their direction is an unknown of the rate problem.
@@ -860,7 +852,7 @@ impl<const D: usize> Engine<D> {
             }
         }
         let (sol, last_step) =
-            self.solve_dirs(st, None, &mut geom, &dir_nodes, &omega_nodes, stage, solves)?;
+            self.solve_dirs(st, None, &mut geom, &dir_nodes, &omega_nodes, stage, ws)?;
         if last_step > 1e-6 {
             if self.settings.trace {
                 eprintln!(
@@ -876,8 +868,7 @@ impl<const D: usize> Engine<D> {
             // solution (e.g. every contact slipping under a load outside the cones) the mode
             // search treats it as an inconsistent system.
             let mut geom = self.state_geometry(st);
-            let (sol, _) =
-                self.solve_dirs(st, None, &mut geom, &[], &omega_nodes, stage, solves)?;
+            let (sol, _) = self.solve_dirs(st, None, &mut geom, &[], &omega_nodes, stage, ws)?;
             return Ok((sol, vec![]));
         }
         Ok((
@@ -906,7 +897,7 @@ impl<const D: usize> Engine<D> {
         dir_nodes: &[usize],
         omega_nodes: &[usize],
         stage: &Stage<D>,
-        solves: &mut usize,
+        ws: &mut Workspace,
     ) -> Result<(Sol<D>, f64), SolveFail> {
         // Rate problem only: a slipping node with a non-zero force keeps its force on the
         // cone while the force turns (τ̇ = ω τ⊥): one more unknown (the τ⊥ force rate) and one
@@ -951,7 +942,7 @@ impl<const D: usize> Engine<D> {
         };
         let rows0 = mk_rows(geom);
         if dir_nodes.is_empty() {
-            let sol = self.solve(st, &rows0, &main_rhs(&rows0), solves)?;
+            let sol = self.solve(st, &rows0, &main_rhs(&rows0), ws)?;
             return Ok((sol, 0.0));
         }
         let nc = rows0.len();
@@ -1149,9 +1140,9 @@ impl<const D: usize> Engine<D> {
             }
             x0
         } else {
-            *solves += 1;
+            ws.solves += 1;
             let (b, _) = self.saddle_rhs(st, &rows0, &main_rhs(&rows0));
-            self.solve_system(&a0, &b, true, &rows0)?.0
+            self.solve_system(ws, &a0, &b, true, &rows0)?.0
         };
         let start: Vec<Option<SlipGeom<D>>> = geom.to_vec();
         let x_start = x.clone();
@@ -1169,11 +1160,11 @@ impl<const D: usize> Engine<D> {
         let mut last_singular = false;
         for _it in 0..self.settings.max_direction_iterations {
             let (r, jac, _, _) = eval(geom, &x, &theta);
-            *solves += 1;
+            ws.solves += 1;
             let neg: Vec<f64> = r.iter().map(|v| -v).collect();
             // A singular Jacobian (e.g. a direction left undetermined by a vanishing force
             // and slip) gets the minimum-norm step; the residual check below decides.
-            let Ok((step, singular)) = self.solve_system(&jac, &neg, true, &rows0) else {
+            let Ok((step, singular)) = self.solve_system(ws, &jac, &neg, true, &rows0) else {
                 last_step = f64::INFINITY;
                 break;
             };
@@ -1215,17 +1206,17 @@ impl<const D: usize> Engine<D> {
             // H(z, t) = R(z) − (1 − t) R(z₀), whose t = 0 solution is known and whose t = 1
             // solutions are those of R.
             match self
-                .direction_homotopy(&start, &x_start, n, nd, &eval, &rotate, solves)
+                .direction_homotopy(&start, &x_start, n, nd, &eval, &rotate, ws)
                 .filter(|(g, xh, th)| residual_ok(g, xh, th))
             {
                 Some((g, xh, _)) => {
                     geom.clone_from_slice(&g);
                     x = xh;
                     last_step = 0.0;
-                    self.homotopy_count.0.fetch_add(1, Ordering::Relaxed);
+                    ws.homotopy_fallbacks += 1;
                 }
                 None => {
-                    self.homotopy_count.1.fetch_add(1, Ordering::Relaxed);
+                    ws.homotopy_failures += 1;
                 }
             }
         }
@@ -1250,14 +1241,15 @@ impl<const D: usize> Engine<D> {
         eval: &(dyn Fn(&[Option<SlipGeom<D>>], &[f64], &[f64]) -> (Vec<f64>, Mat<f64>, f64, [f64; 2])
               + Sync),
         rotate: &(dyn Fn(&mut [Option<SlipGeom<D>>], usize, f64) + Sync),
-        solves: &mut usize,
+        ws: &mut Workspace,
     ) -> Option<(Vec<Option<SlipGeom<D>>>, Vec<f64>, Vec<f64>)> {
         use softgrasp_homotopy::track::{track_path, FnHomotopy, TrackStatus, TrackerSettings};
         type C = num_complex::Complex64;
         let nz = n + nd;
         let theta0 = vec![0.0; nd];
         let r0 = eval(start, x0, &theta0).0;
-        let count = AtomicUsize::new(0);
+        // Solves inside the tracker's callback (which must be `Sync`): counted locally.
+        let count = std::sync::atomic::AtomicUsize::new(0);
         let at = |theta: &[f64]| {
             let mut g = start.to_vec();
             for (i, &d) in theta.iter().enumerate() {
@@ -1275,7 +1267,7 @@ impl<const D: usize> Engine<D> {
                 }
                 let theta = &zr[n..];
                 let (r, jac, _, _) = eval(&at(theta), &zr[..n], theta);
-                count.fetch_add(1, Ordering::Relaxed);
+                count.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                 for i in 0..nz {
                     h[i] = C::new(r[i] - (1.0 - t.re) * r0[i], 0.0);
                     ht[i] = C::new(r0[i], 0.0);
@@ -1296,7 +1288,7 @@ impl<const D: usize> Engine<D> {
         let mut z0: Vec<C> = x0.iter().map(|&v| C::new(v, 0.0)).collect();
         z0.extend(std::iter::repeat(C::new(0.0, 0.0)).take(nd));
         let res = track_path(&hom, &z0, &ts);
-        *solves += count.load(Ordering::Relaxed);
+        ws.solves += count.into_inner();
         if res.status != TrackStatus::Success || res.x.iter().any(|v| !v.re.is_finite()) {
             return None;
         }
@@ -1306,7 +1298,7 @@ impl<const D: usize> Engine<D> {
         let mut g = at(&theta);
         // Acceptance: the endpoint solves R to the Newton tolerance (checked by one more step).
         let (r, jac, _, _) = eval(&g, &x, &theta);
-        *solves += 1;
+        ws.solves += 1;
         let neg: Vec<f64> = r.iter().map(|v| -v).collect();
         let step = self.dense_solve(&jac, &neg, false).ok()?;
         if !(step[n..].iter().fold(0.0f64, |m, v| m.max(v.abs())) <= 1e-8) {
@@ -1342,7 +1334,7 @@ impl<const D: usize> Engine<D> {
         st: &mut State<D>,
         stage: &Stage<D>,
         events: &mut Vec<Event>,
-        solves: &mut usize,
+        ws: &mut Workspace,
     ) -> Result<Sol<D>, Status> {
         let mut seen: HashSet<Vec<Mode>> = HashSet::new();
         let mut single = false;
@@ -1362,7 +1354,7 @@ impl<const D: usize> Engine<D> {
             }
             let fs = self.force_scale(st);
             let tol_f = self.settings.force_tol * fs;
-            let rates = match self.rates(st, stage, solves) {
+            let rates = match self.rates(st, stage, ws) {
                 Ok((r, dirs)) => {
                     for (a, t) in dirs {
                         st.contacts[a].slip_dir = t;
@@ -1786,7 +1778,7 @@ impl<const D: usize> Engine<D> {
         stage: &Stage<D>,
         h: f64,
         guess: Option<(&State<D>, &State<D>, f64)>,
-        solves: &mut usize,
+        ws: &mut Workspace,
     ) -> Option<State<D>> {
         let mut s1 = st.clone();
         s1.param = st.param + h;
@@ -1877,7 +1869,7 @@ impl<const D: usize> Engine<D> {
                 }
             }
             let (sol, dstep) =
-                match self.solve_dirs(&s1, Some(st), &mut geom, &dir_nodes, &[], stage, solves) {
+                match self.solve_dirs(&s1, Some(st), &mut geom, &dir_nodes, &[], stage, ws) {
                     Ok(v) => v,
                     Err(_) => return None,
                 };
@@ -2141,7 +2133,7 @@ impl<const D: usize> Engine<D> {
     pub fn run_stage(&self, st: &mut State<D>, stage: &Stage<D>) -> StageResult<D> {
         let mut events = Vec::new();
         let mut segments = 0;
-        let mut solves = 0;
+        let mut ws = Workspace::default();
         let mut states = Vec::new();
         let mut worst = self.invariants(st);
         let t_end = st.param + stage.length.max(0.0);
@@ -2155,10 +2147,6 @@ impl<const D: usize> Engine<D> {
         let mut accepted_contacts = st.contacts.clone();
         let mut accepted_events = 0usize;
         let start_rel = self.contact_positions(st);
-        let hom0 = (
-            self.homotopy_count.0.load(Ordering::Relaxed),
-            self.homotopy_count.1.load(Ordering::Relaxed),
-        );
         // An accepted increment: its events join the stage's.
         let accept = |inc: increment::Increment<D>, events: &mut Vec<Event>, t: f64, h: f64| {
             if self.settings.trace {
@@ -2170,7 +2158,7 @@ impl<const D: usize> Engine<D> {
         // One finite increment from the last accepted state with every mode an unknown.
         let mut try_increment = |st: &mut State<D>,
                                  events: &mut Vec<Event>,
-                                 solves: &mut usize,
+                                 ws: &mut Workspace,
                                  accepted_contacts: &[NodeContact<D>],
                                  accepted_events: usize|
          -> IncrementOutcome<D> {
@@ -2183,7 +2171,7 @@ impl<const D: usize> Engine<D> {
             let mut h = inc_h.min(t_end - st.param);
             let mut stalls: Vec<(f64, increment::Stall)> = Vec::new();
             while h >= h_min.min(t_end - st.param) && h > 0.0 {
-                match self.increment(st, stage, h, solves) {
+                match self.increment(st, stage, h, ws) {
                     Ok(inc) => {
                         inc_h = (2.0 * h).min(0.05 * stage.length);
                         return accept(inc, events, st.param, h);
@@ -2224,7 +2212,7 @@ impl<const D: usize> Engine<D> {
             let mut h = 4.0 * self.settings.increment_fraction * stage.length;
             let h_max = t_end - st.param;
             while h < 4.0 * h_max {
-                if let Ok(inc) = self.increment(st, stage, h.min(h_max), solves) {
+                if let Ok(inc) = self.increment(st, stage, h.min(h_max), ws) {
                     return accept(inc, events, st.param, h.min(h_max));
                 }
                 h *= 4.0;
@@ -2238,7 +2226,7 @@ impl<const D: usize> Engine<D> {
                 match try_increment(
                     st,
                     &mut events,
-                    &mut solves,
+                    &mut ws,
                     &accepted_contacts,
                     accepted_events,
                 ) {
@@ -2271,7 +2259,7 @@ impl<const D: usize> Engine<D> {
                 break Status::MaxEvents { param: st.param };
             }
             let n_ev = events.len();
-            let rates = match self.mode_search(st, stage, &mut events, &mut solves) {
+            let rates = match self.mode_search(st, stage, &mut events, &mut ws) {
                 Ok(r) => r,
                 Err(s @ Status::ModeSearchFailed { .. }) => {
                     pending = Some(Some(s));
@@ -2300,7 +2288,7 @@ impl<const D: usize> Engine<D> {
                 .min(t_end - st.param)
                 .min(self.settings.max_step)
                 .min(self.turn_step(st, &rates, stage));
-            let accepted = self.locate(st, &rates, stage, h_full, &mut solves);
+            let accepted = self.locate(st, &rates, stage, h_full, &mut ws);
             if self.settings.trace {
                 eprintln!(
                     "step: predicted event {h_ev:.3e}, tried {h_full:.3e}, accepted {:?}",
@@ -2323,7 +2311,7 @@ impl<const D: usize> Engine<D> {
                             stage,
                             0.5 * (s1.param - st.param),
                             Some((st, &s1, 0.5)),
-                            &mut solves,
+                            &mut ws,
                         )
                     } else {
                         None
@@ -2391,15 +2379,7 @@ impl<const D: usize> Engine<D> {
                     // an increment with all modes unknown.
                     stuck += 1;
                     let switched = stuck <= self.settings.max_stuck_retries
-                        && self.stuck_switch(
-                            st,
-                            &rates,
-                            stage,
-                            t_end,
-                            eps_t,
-                            &mut events,
-                            &mut solves,
-                        );
+                        && self.stuck_switch(st, &rates, stage, t_end, eps_t, &mut events, &mut ws);
                     if !switched {
                         pending = Some(Some(Status::CorrectorFailed { param: st.param }));
                     }
@@ -2410,10 +2390,10 @@ impl<const D: usize> Engine<D> {
             status,
             events,
             segments,
-            solves,
+            solves: ws.solves,
             worst,
-            homotopy_fallbacks: self.homotopy_count.0.load(Ordering::Relaxed) - hom0.0,
-            homotopy_failures: self.homotopy_count.1.load(Ordering::Relaxed) - hom0.1,
+            homotopy_fallbacks: ws.homotopy_fallbacks,
+            homotopy_failures: ws.homotopy_failures,
             increments,
             states,
         }
@@ -2430,10 +2410,10 @@ impl<const D: usize> Engine<D> {
         t_end: f64,
         eps_t: f64,
         events: &mut Vec<Event>,
-        solves: &mut usize,
+        ws: &mut Workspace,
     ) -> bool {
         let h_try = (1e-9 * (t_end - st.param)).max(eps_t);
-        let Some(p) = self.correct(st, rates, stage, h_try, None, solves) else {
+        let Some(p) = self.correct(st, rates, stage, h_try, None, ws) else {
             return false;
         };
         let (wv, a, kind, wval) = self.worst_violation(&p);
@@ -2488,7 +2468,7 @@ impl<const D: usize> Engine<D> {
         rates: &Sol<D>,
         stage: &Stage<D>,
         h_full: f64,
-        solves: &mut usize,
+        ws: &mut Workspace,
     ) -> Option<State<D>> {
         let span = 1e-15 * (1.0 + st.param.abs() + h_full.abs());
         let (mut lo, mut hi) = (0.0, h_full);
@@ -2517,7 +2497,7 @@ impl<const D: usize> Engine<D> {
                 }
                 _ => None,
             };
-            let Some(s1) = self.correct(st, rates, stage, h, guess, solves) else {
+            let Some(s1) = self.correct(st, rates, stage, h, guess, ws) else {
                 if self.settings.trace {
                     eprintln!("   corrector failed at h = {h:.3e}");
                 }

@@ -97,7 +97,7 @@ impl<const D: usize> Engine<D> {
         n: usize,
     ) -> StageResult<D> {
         let mut events = Vec::new();
-        let mut solves = 0;
+        let mut ws = Workspace::default();
         let mut states = Vec::new();
         let mut worst = self.invariants(st);
         let h = stage.length.max(0.0) / n.max(1) as f64;
@@ -107,7 +107,7 @@ impl<const D: usize> Engine<D> {
             if h == 0.0 {
                 break;
             }
-            match self.increment(st, stage, h, &mut solves) {
+            match self.increment(st, stage, h, &mut ws) {
                 Ok(inc) => {
                     let had = !inc.events.is_empty();
                     events.extend(inc.events);
@@ -132,7 +132,7 @@ impl<const D: usize> Engine<D> {
             status,
             events,
             segments: done,
-            solves,
+            solves: ws.solves,
             worst,
             homotopy_fallbacks: 0,
             homotopy_failures: 0,
@@ -148,7 +148,7 @@ impl<const D: usize> Engine<D> {
         s0: &State<D>,
         stage: &Stage<D>,
         h: f64,
-        solves: &mut usize,
+        ws: &mut Workspace,
     ) -> Result<Increment<D>, Stall> {
         let m = self.body.m;
         let nr = self.body.n_modes();
@@ -235,8 +235,7 @@ impl<const D: usize> Engine<D> {
                     nd.c = cf * node_c(nd.a);
                 }
                 z.clone_from(&z_start);
-                outcome =
-                    self.increment_newton(&nodes, &mut z, &u_ext, &f_ext, &target, fs, solves);
+                outcome = self.increment_newton(&nodes, &mut z, &u_ext, &f_ext, &target, fs, ws);
                 if outcome.is_ok() {
                     break;
                 }
@@ -587,7 +586,7 @@ impl<const D: usize> Engine<D> {
         f_ext: &[f64],
         target: &State<D>,
         fs: f64,
-        solves: &mut usize,
+        ws: &mut Workspace,
     ) -> Result<Eval<D>, Stall> {
         let np = nodes.len();
         let nr = self.body.n_modes();
@@ -662,7 +661,7 @@ impl<const D: usize> Engine<D> {
                 if !(psi.sqrt() > tol_of(&zf)) {
                     break;
                 }
-                *solves += 1;
+                ws.solves += 1;
                 let rhs: Vec<f64> = evf.phi.iter().map(|v| -v).collect();
                 let Ok((dz, _)) = self.dense_solve_info(&jacobian(&evf), &rhs, true) else {
                     break;
@@ -686,7 +685,7 @@ impl<const D: usize> Engine<D> {
         // from the start state itself.
         let newton = |z: &mut Vec<f64>,
                       mut ev: Eval<D>,
-                      solves: &mut usize|
+                      ws: &mut Workspace|
          -> Result<Eval<D>, Stall> {
             let mut free_steps = 5;
             let mut last_singular = false;
@@ -723,7 +722,7 @@ impl<const D: usize> Engine<D> {
                     return Ok(ev);
                 }
                 let jac = jacobian(&ev);
-                *solves += 1;
+                ws.solves += 1;
                 let rhs: Vec<f64> = ev.phi.iter().map(|v| -v).collect();
                 let Ok((dz, singular)) = self.dense_solve_info(&jac, &rhs, true) else {
                     return Err(Stall::Diverged);
@@ -808,11 +807,11 @@ impl<const D: usize> Engine<D> {
                 unbalanced: last_singular || res_e >= res_c,
             })
         };
-        match newton(z, ev, solves) {
+        match newton(z, ev, ws) {
             Ok(e) => Ok(e),
             Err(stall) if predicted => {
                 *z = z0;
-                newton(z, ev0, solves).map_err(|_| stall)
+                newton(z, ev0, ws).map_err(|_| stall)
             }
             Err(stall) => Err(stall),
         }

@@ -335,3 +335,20 @@ pub fn worst_of(a: Invariants, b: Invariants) -> Invariants {
         strain_energy: b.strain_energy,
     }
 }
+
+/// The mutable scratch of one stage of the engine, passed explicitly to every step of it: the
+/// engine itself holds no mutable state, so stages run from one engine on several threads at
+/// once (e.g. the lift tests and grasp margins of a pickup) each count their own solves and
+/// fallbacks.
+#[derive(Default)]
+pub(crate) struct Workspace {
+    /// Dense saddle-point and Newton solves so far.
+    pub(crate) solves: usize,
+    /// Slip-angle solves rescued by the homotopy fallback.
+    pub(crate) homotopy_fallbacks: usize,
+    /// Slip-angle solves where the homotopy fallback failed too.
+    pub(crate) homotopy_failures: usize,
+    /// Cholesky factor of `M` on the stick dofs of the last partitioned solve (dofs, L),
+    /// reused while the stick set stays the same.
+    pub(crate) stick_factor: Option<(Vec<usize>, faer::Mat<f64>)>,
+}

@@ -1,0 +1,109 @@
+//! The engine holds no mutable state: stages run from one engine on several threads at once
+//! give, each, exactly the result of the same stage run alone — events, forces, solve and
+//! fallback counts — so the lift tests and grasp margins of a pickup can run in parallel and
+//! count their own fallbacks.
+mod support;
+use support::*;
+
+use softgrasp_contact::{Engine, Settings, Stage, StageResult, State, Status};
+use softgrasp_fem::Material;
+
+/// A flat 6 × 6 × 1.5 cm block whose 25 base nodes rest on the table: enough stick dofs
+/// (75) for the partitioned solve and its cached Cholesky factor.
+fn flat_block(mu: f64) -> Engine<3> {
+    let xs: Vec<f64> = (0..=4).map(|i| 0.015 * i as f64).collect();
+    let zs: Vec<f64> = vec![0.0, 0.0075, 0.015];
+    let mesh = box_tets(&xs, &xs, &zs);
+    let mat = Material::new(1e5, 0.3, 1000.0).unwrap();
+    let body = body_from_mesh(
+        &mesh,
+        &mat,
+        [0.0, 0.0, -9.8],
+        |_| [false; 3],
+        |x| x[2] <= 1e-9,
+    );
+    Engine::new(
+        body.condense().unwrap(),
+        vec![table(mu)],
+        Settings::default(),
+    )
+    .unwrap()
+}
+
+/// A sideways pull of `frac` of each node's weight per unit β, ramped to β = `length`.
+fn pull_stage(eng: &Engine<3>, st: &mut State<3>, frac: f64, length: f64) -> Stage<3> {
+    let pull: Vec<f64> = eng
+        .body
+        .load
+        .chunks(3)
+        .flat_map(|f| [frac * f[2].abs(), 0.25 * frac * f[2].abs(), 0.0])
+        .collect();
+    eng.set_body_load(st, &pull).unwrap();
+    Stage {
+        length,
+        velocity: vec![],
+        load_rate: 0.0,
+        extra_rate: 1.0,
+        stop_on_gross_slip: vec![],
+        stop_on_slip: None,
+        stop_on_motion: None,
+    }
+}
+
+fn same(a: &(StageResult<3>, State<3>), b: &(StageResult<3>, State<3>), what: &str) {
+    assert_eq!(a.0.status, b.0.status, "{what}: status");
+    assert_eq!(a.0.events.len(), b.0.events.len(), "{what}: events");
+    assert_eq!(a.0.solves, b.0.solves, "{what}: solves");
+    assert_eq!(
+        (a.0.homotopy_fallbacks, a.0.homotopy_failures),
+        (b.0.homotopy_fallbacks, b.0.homotopy_failures),
+        "{what}: fallbacks"
+    );
+    for (ca, cb) in a.1.contacts.iter().zip(&b.1.contacts) {
+        assert_eq!(ca.mode, cb.mode, "{what}: modes");
+        assert_eq!(ca.force, cb.force, "{what}: forces (bit for bit)");
+    }
+    assert_eq!(a.1.u, b.1.u, "{what}: displacements (bit for bit)");
+}
+
+#[test]
+fn stages_from_one_engine_run_in_parallel_with_their_own_counts() {
+    let eng = flat_block(0.4);
+    let mut st = eng.initial_state();
+    eng.reset_energy(&mut st);
+    let r = eng.run_stage(&mut st, &Stage::load(1.0));
+    assert_eq!(r.status, Status::Completed, "{:?}", r.status);
+    let sticking = st
+        .contacts
+        .iter()
+        .filter(|c| matches!(c.mode, softgrasp_contact::Mode::Stick { .. }))
+        .count();
+    assert!(
+        sticking >= 16,
+        "{sticking} stick nodes: too few for the partitioned solve"
+    );
+    // Two pulls: one held, one past μ (the block slides away).
+    let cases = [(0.2, 1.0), (0.5, 1.0)];
+    let run = |frac: f64, length: f64| {
+        let mut s = st.clone();
+        let stage = pull_stage(&eng, &mut s, frac, length);
+        let r = eng.run_stage(&mut s, &stage);
+        assert_invariants(&r.worst, "pull");
+        (r, s)
+    };
+    let serial: Vec<_> = cases.iter().map(|&(f, l)| run(f, l)).collect();
+    assert_eq!(serial[0].0.status, Status::Completed);
+    assert!(matches!(serial[1].0.status, Status::Unsupported { .. }));
+    // The same stages, all at once from the same engine, twice over.
+    let parallel: Vec<_> = std::thread::scope(|sc| {
+        let handles: Vec<_> = cases
+            .iter()
+            .chain(cases.iter())
+            .map(|&(f, l)| sc.spawn(move || run(f, l)))
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    for (i, p) in parallel.iter().enumerate() {
+        same(&serial[i % cases.len()], p, &format!("case {i}"));
+    }
+}
