@@ -2150,7 +2150,12 @@ impl<const D: usize> Engine<D> {
         // An accepted increment: its events join the stage's.
         let accept = |inc: increment::Increment<D>, events: &mut Vec<Event>, t: f64, h: f64| {
             if self.settings.trace {
-                eprintln!("increment t={t:.6e} h={h:.3e}: {} events", inc.events.len());
+                eprintln!(
+                    "increment t={t:.6e} h={h:.3e}: {} events, energy balance {:.2e}, snap {:.2e} J",
+                    inc.events.len(),
+                    self.invariants(&inc.state).energy,
+                    inc.state.energy.snap_dissipation
+                );
             }
             events.extend(inc.events);
             IncrementOutcome::Accepted(Box::new(inc.state))
@@ -2324,7 +2329,7 @@ impl<const D: usize> Engine<D> {
                     // numerical failure, handed to the finite increments; the stage ends at
                     // the last good state when they fail too.
                     let inv = self.invariants(&s1);
-                    if !(inv.equilibrium <= 1e-6 && inv.resultant <= 1e-6) {
+                    if !(inv.equilibrium <= 1e-9 && inv.resultant <= 1e-9) {
                         let ls = self.length_scale;
                         let runaway = s1.u.iter().any(|x| !(x.abs() <= 10.0 * ls));
                         if self.settings.trace {
@@ -2350,6 +2355,12 @@ impl<const D: usize> Engine<D> {
                         continue;
                     }
                     let dt = s1.param - st.param;
+                    if self.settings.trace {
+                        eprintln!(
+                            "accepted t={:.9e} (curved {curved}): energy balance {:.2e}, snap {:.2e} J",
+                            s1.param, inv.energy, s1.energy.snap_dissipation
+                        );
+                    }
                     *st = s1;
                     segments += 1;
                     stuck = 0;

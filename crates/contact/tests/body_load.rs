@@ -177,3 +177,40 @@ fn a_body_load_is_checked() {
     let e = eng.set_body_load(&mut st, &g).unwrap_err();
     assert!(e.to_string().contains("extra load acts"), "{e}");
 }
+
+/// A flat block pulled sideways along x by a body force past μ W: every base node slips at
+/// 0.97 of the limit, and the path reaches the limit point at a pull of exactly μ W, where the
+/// slip per unit load diverges. The stage ends there as `Unsupported` (the block slides away)
+/// with every state on the path within the SPEC §7 bounds. (Regression: steps were accepted at
+/// an equilibrium error of 1e-6, so the states crowding the limit point carried a resultant
+/// error of 3e-8 and an energy-balance error of 2e-4 into the stage's worst invariants.)
+#[test]
+fn a_block_pulled_past_mu_w_reaches_the_limit_point_within_spec() {
+    let mu = 0.4;
+    let eng = flat_block(mu);
+    let mut st = eng.initial_state();
+    eng.reset_energy(&mut st);
+    let r = eng.run_stage(&mut st, &Stage::load(1.0));
+    assert_eq!(r.status, Status::Completed, "{:?}", r.status);
+    let frac = 0.3;
+    let pull: Vec<f64> = eng
+        .body
+        .load
+        .chunks(3)
+        .flat_map(|f| [frac * f[2].abs(), 0.0, 0.0])
+        .collect();
+    eng.set_body_load(&mut st, &pull).unwrap();
+    let r = eng.run_stage(&mut st, &ramp_extra(2.0));
+    assert!(
+        matches!(r.status, Status::Unsupported { .. }),
+        "{:?}",
+        r.status
+    );
+    assert_invariants(&r.worst, "pull to the limit point");
+    let beta = st.extra_factor;
+    assert!(
+        (beta * frac - mu).abs() < 1e-5,
+        "slides at a pull of {} weights, μ = {mu}",
+        beta * frac
+    );
+}

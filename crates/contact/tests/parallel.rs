@@ -5,30 +5,7 @@
 mod support;
 use support::*;
 
-use softgrasp_contact::{Engine, Settings, Stage, StageResult, State, Status};
-use softgrasp_fem::Material;
-
-/// A flat 6 × 6 × 1.5 cm block whose 25 base nodes rest on the table: enough stick dofs
-/// (75) for the partitioned solve and its cached Cholesky factor.
-fn flat_block(mu: f64) -> Engine<3> {
-    let xs: Vec<f64> = (0..=4).map(|i| 0.015 * i as f64).collect();
-    let zs: Vec<f64> = vec![0.0, 0.0075, 0.015];
-    let mesh = box_tets(&xs, &xs, &zs);
-    let mat = Material::new(1e5, 0.3, 1000.0).unwrap();
-    let body = body_from_mesh(
-        &mesh,
-        &mat,
-        [0.0, 0.0, -9.8],
-        |_| [false; 3],
-        |x| x[2] <= 1e-9,
-    );
-    Engine::new(
-        body.condense().unwrap(),
-        vec![table(mu)],
-        Settings::default(),
-    )
-    .unwrap()
-}
+use softgrasp_contact::{Engine, Stage, StageResult, State, Status};
 
 /// A sideways pull of `frac` of each node's weight per unit β, ramped to β = `length`.
 fn pull_stage(eng: &Engine<3>, st: &mut State<3>, frac: f64, length: f64) -> Stage<3> {

@@ -340,6 +340,22 @@ impl<const D: usize> Engine<D> {
                 }
                 return Err(Stall::Diverged);
             }
+            // A negative defect is energy the trapezoidal rule created, never physics (a
+            // snap only releases energy): its error is O(h³), so an increment that adds more
+            // than 1e-7 of the run's energy scale to the balance error (a tenth of the SPEC
+            // bound, 1e-6, for the whole run) is retried shorter. Seen: an increment with two
+            // mode changes inside it on a slipping fingertip, −1.3e-7 J, took a squeeze's
+            // balance from 1e-9 to 4.6e-6.
+            let e0 = self.invariants(s0).energy;
+            if inv.energy > 1e-7 && inv.energy > e0 + 1e-8 {
+                if self.settings.trace {
+                    eprintln!(
+                        "   increment h = {h:e}: energy defect {defect:e} J takes the balance from {e0:.2e} to {:.2e}",
+                        inv.energy
+                    );
+                }
+                return Err(Stall::Diverged);
+            }
             return Ok(Increment {
                 state: target,
                 events,
