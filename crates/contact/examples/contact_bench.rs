@@ -5,7 +5,7 @@
 //! `cargo run --release -p softgrasp-contact --example contact_bench -- 3 4 6`
 use nalgebra::Vector3;
 use softgrasp_contact::block::{box_tets, graded};
-use softgrasp_contact::{ElasticBody, Engine, Obstacle, Role, Settings, Shape, Stage};
+use softgrasp_contact::{ElasticBody, Engine, Obstacle, Settings, Shape, Stage};
 use softgrasp_fem::Material;
 use std::time::Instant;
 
@@ -64,7 +64,7 @@ fn main() {
                 radius: r,
             },
             friction: 0.0,
-            role: Role::Finger(0),
+            group: Some(0),
         };
         let eng = Engine::new(body.condense().unwrap(), vec![sphere], Settings::default()).unwrap();
         let setup = t0.elapsed().as_secs_f64();

@@ -18,7 +18,7 @@
 //! `cargo run --release -p softgrasp-contact --example contact_bench_candidates -- block 484 0`
 use nalgebra::Vector3;
 use softgrasp_contact::block::{box_tets, graded};
-use softgrasp_contact::{ElasticBody, Engine, Obstacle, Role, Settings, Shape, Stage, StageResult};
+use softgrasp_contact::{ElasticBody, Engine, Obstacle, Settings, Shape, Stage, StageResult};
 use softgrasp_fem::solve::{FixedDofs, ReducedSystem};
 use softgrasp_fem::Material;
 use std::io::Write;
@@ -147,7 +147,7 @@ fn block(m_side: usize, mu: f64) {
             radius: r,
         },
         friction: mu,
-        role: Role::Finger(0),
+        group: Some(0),
     };
     let t3 = Instant::now();
     let cond = body.condense().unwrap();
@@ -272,7 +272,7 @@ fn object() {
             radius: rf,
         },
         friction: mu,
-        role: Role::Finger(f),
+        group: Some(f),
     };
     let table = Obstacle {
         name: "table".into(),
@@ -281,7 +281,7 @@ fn object() {
             normal: Vector3::new(0.0, 0.0, 1.0),
         },
         friction: mu,
-        role: Role::Table,
+        group: None,
     };
     let t1 = Instant::now();
     let cond = body.condense().unwrap();
@@ -314,7 +314,7 @@ fn object() {
     progress(
         "object settle",
         &t,
-        eng.contact_sets(&st).table.len(),
+        eng.active_sets(&st).by_obstacle[2].len(),
         &status,
     );
     let (ev_settle, run_settle) = (t.events, t.run_s);
@@ -337,14 +337,14 @@ fn object() {
                 ),
             );
             t.add(&r, ts.elapsed().as_secs_f64());
-            let sets = eng.contact_sets(&st);
+            let sets = eng.active_sets(&st);
             if !r.status.completed() {
                 status = format!("squeeze: {:?}", r.status);
             }
             progress(
                 "object squeeze",
                 &t,
-                sets.finger_i.len() + sets.finger_j.len() + sets.table.len(),
+                sets.by_obstacle.iter().map(Vec::len).sum::<usize>(),
                 &status,
             );
             if !r.status.completed() {

@@ -36,7 +36,6 @@ use std::collections::HashSet;
 
 use crate::condense::Condensed;
 use crate::obstacle::Obstacle;
-pub use crate::obstacle::Role;
 use crate::ContactError;
 
 mod increment;
@@ -94,6 +93,16 @@ struct Sol<const D: usize> {
 
 enum SolveFail {
     Inconsistent,
+}
+
+/// The event functions a step is located on (each crosses zero at an event): the gap of a
+/// free node (A), the normal force of an active one (B), the cone margin `μ ρ − |r_t|` of a
+/// sticking one (C).
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+enum EventFn {
+    Gap,
+    Normal,
+    Cone,
 }
 
 /// The contact engine: the condensed body, the obstacles and the settings.
@@ -1579,45 +1588,13 @@ impl<const D: usize> Engine<D> {
                     }
                     Act::Release => {
                         released.insert(a);
-                        let k = st.contacts[a].mode.obstacle().expect("active");
-                        let c = &mut st.contacts[a];
-                        c.mode = Mode::Free;
-                        c.force = SVector::zeros();
-                        c.slip_dir = SVector::zeros();
-                        events.push(self.event(st, EventKind::B, a, k));
+                        self.release(st, a, events);
                     }
-                    Act::ToSlip => {
-                        let k = st.contacts[a].mode.obstacle().expect("active");
-                        let n = self.active_normal(st, a, k);
-                        let rt = tangential(&st.contacts[a].force, &n);
-                        let fs = self.force_scale(st);
-                        let dir = if rt.norm() > self.settings.force_tol * fs {
-                            -rt / rt.norm()
-                        } else {
-                            let drt = tangential(&rates.forces[a], &n);
-                            if drt.norm() > 0.0 {
-                                -drt / drt.norm()
-                            } else {
-                                SVector::zeros()
-                            }
-                        };
-                        let c = &mut st.contacts[a];
-                        c.mode = Mode::Slip { obstacle: k };
-                        c.slip_dir = dir;
-                        events.push(self.event(st, EventKind::C, a, k));
-                    }
+                    Act::ToSlip => self.to_slip(st, a, Some(&rates.forces[a]), events),
                     Act::FlipDir => {
                         st.contacts[a].slip_dir = -st.contacts[a].slip_dir;
                     }
-                    Act::ToStick => {
-                        let k = st.contacts[a].mode.obstacle().expect("active");
-                        let ua = self.node_u(&st.u, a);
-                        let c = &mut st.contacts[a];
-                        c.mode = Mode::Stick { obstacle: k };
-                        c.anchor = ua - st.offsets[k];
-                        c.slip_dir = SVector::zeros();
-                        events.push(self.event(st, EventKind::D, a, k));
-                    }
+                    Act::ToStick => self.to_stick(st, a, events),
                 }
             }
         }
@@ -1664,6 +1641,66 @@ impl<const D: usize> Engine<D> {
                 .map(|w| w.normalize())
                 .unwrap_or_else(SVector::zeros);
         }
+    }
+
+    /// Event B at active node `a`: it leaves its obstacle (force and slip direction zeroed).
+    /// With [`Self::activate`] (A), [`Self::to_slip`] (C) and [`Self::to_stick`] (D) the one
+    /// place where the event-driven stepper changes a mode (the increments read theirs off
+    /// the solution).
+    fn release(&self, st: &mut State<D>, a: usize, events: &mut Vec<Event>) {
+        let Some(k) = st.contacts[a].mode.obstacle() else {
+            return;
+        };
+        let c = &mut st.contacts[a];
+        c.mode = Mode::Free;
+        c.force = SVector::zeros();
+        c.slip_dir = SVector::zeros();
+        events.push(self.event(st, EventKind::B, a, k));
+    }
+
+    /// Event C at sticking node `a`: it slips opposite to its tangential force, or (a force
+    /// at round-off, e.g. a fresh contact) opposite to its tangential force rate `rate`.
+    fn to_slip(
+        &self,
+        st: &mut State<D>,
+        a: usize,
+        rate: Option<&SVector<f64, D>>,
+        events: &mut Vec<Event>,
+    ) {
+        let Some(k) = st.contacts[a].mode.obstacle() else {
+            return;
+        };
+        let n = self.active_normal(st, a, k);
+        let rt = tangential(&st.contacts[a].force, &n);
+        let drt = rate
+            .map(|r| tangential(r, &n))
+            .unwrap_or_else(SVector::zeros);
+        let dir = if rt.norm() > self.settings.force_tol * self.force_scale(st) {
+            -rt / rt.norm()
+        } else if drt.norm() > 0.0 {
+            -drt / drt.norm()
+        } else if rt.norm() > 0.0 {
+            -rt / rt.norm()
+        } else {
+            SVector::zeros()
+        };
+        let c = &mut st.contacts[a];
+        c.mode = Mode::Slip { obstacle: k };
+        c.slip_dir = dir;
+        events.push(self.event(st, EventKind::C, a, k));
+    }
+
+    /// Event D at slipping node `a`: it sticks where it is (anchor at its position).
+    fn to_stick(&self, st: &mut State<D>, a: usize, events: &mut Vec<Event>) {
+        let Some(k) = st.contacts[a].mode.obstacle() else {
+            return;
+        };
+        let ua = self.node_u(&st.u, a);
+        let c = &mut st.contacts[a];
+        c.mode = Mode::Stick { obstacle: k };
+        c.anchor = ua - st.offsets[k];
+        c.slip_dir = SVector::zeros();
+        events.push(self.event(st, EventKind::D, a, k));
     }
 
     fn event(&self, st: &State<D>, kind: EventKind, a: usize, k: usize) -> Event {
@@ -1986,12 +2023,12 @@ impl<const D: usize> Engine<D> {
     }
 
     /// Most violated event function on a corrected state `s1` (normalized so that
-    /// < −1 is a violation): returns `(value, node, kind)`; kind 0 gap, 1 normal, 2 cone.
-    fn worst_violation(&self, s1: &State<D>) -> (f64, usize, u8, f64) {
+    /// < −1 is a violation): returns `(normalized value, node, function, value)`.
+    fn worst_violation(&self, s1: &State<D>) -> (f64, usize, EventFn, f64) {
         let fs = self.force_scale(s1);
         let tol_f = self.settings.force_tol * fs;
         let tol_g = self.settings.gap_tol;
-        let mut worst = (f64::INFINITY, usize::MAX, 0u8, 0.0);
+        let mut worst = (f64::INFINITY, usize::MAX, EventFn::Gap, 0.0);
         for (a, c) in s1.contacts.iter().enumerate() {
             match c.mode {
                 Mode::Free => {
@@ -2003,7 +2040,7 @@ impl<const D: usize> Engine<D> {
                         if let Some(g) = o.gap(&x, &s1.offsets[k]) {
                             let v = g / tol_g;
                             if v < worst.0 {
-                                worst = (v, a, 0, g);
+                                worst = (v, a, EventFn::Gap, g);
                             }
                         }
                     }
@@ -2013,14 +2050,14 @@ impl<const D: usize> Engine<D> {
                     let rho = c.force.dot(&n);
                     let v = rho / tol_f;
                     if v < worst.0 {
-                        worst = (v, a, 1, rho);
+                        worst = (v, a, EventFn::Normal, rho);
                     }
                     let mu = self.obstacles[k].friction;
                     if let (Mode::Stick { .. }, true) = (c.mode, mu > 0.0) {
                         let m = mu * rho - tangential(&c.force, &n).norm();
                         let v = m / (tol_f * (1.0 + mu));
                         if v < worst.0 {
-                            worst = (v, a, 2, m);
+                            worst = (v, a, EventFn::Cone, m);
                         }
                     }
                 }
@@ -2029,10 +2066,12 @@ impl<const D: usize> Engine<D> {
         worst
     }
 
-    fn event_value(&self, s1: &State<D>, a: usize, kind: u8) -> f64 {
+    /// The value of event function `kind` of node `a` at `s1` (gap in m; normal force or
+    /// cone margin in N); `+∞` where it does not apply.
+    fn event_value(&self, s1: &State<D>, a: usize, kind: EventFn) -> f64 {
         let c = &s1.contacts[a];
         match (kind, c.mode) {
-            (0, _) => {
+            (EventFn::Gap, _) => {
                 let x = self.position(s1, a);
                 self.obstacles
                     .iter()
@@ -2044,7 +2083,7 @@ impl<const D: usize> Engine<D> {
             (_, Mode::Stick { obstacle: k }) | (_, Mode::Slip { obstacle: k }) => {
                 let n = self.active_normal(s1, a, k);
                 let rho = c.force.dot(&n);
-                if kind == 1 {
+                if kind == EventFn::Normal {
                     rho
                 } else {
                     self.obstacles[k].friction * rho - tangential(&c.force, &n).norm()
@@ -2141,6 +2180,8 @@ impl<const D: usize> Engine<D> {
         let mut stuck = 0usize;
         let mut creep = 0usize;
         let mut increments = 0usize;
+        // Cap on the next step after one was halved for its energy quadrature.
+        let mut h_cap = f64::INFINITY;
         let mut inc_h = self.settings.increment_fraction * stage.length;
         // Modes of the last accepted state, restored before an increment (the mode search
         // and the stuck handler switch modes without moving the state).
@@ -2186,28 +2227,41 @@ impl<const D: usize> Engine<D> {
                 h *= 0.25;
             }
             inc_h = (0.25 * inc_h).max(h_min);
-            // A limit point: at every small increment the Newton stalls with the load
-            // unbalanced and a residual in proportion to the increment (the load beyond the
-            // start state that the contacts cannot carry), so no equilibrium continues the path.
-            let limit = stalls.len() >= 3
-                && stalls[stalls.len() - 3..]
-                    .windows(2)
-                    .all(|w| match (w[0].1, w[1].1) {
-                        (
-                            increment::Stall::Stalled {
-                                residual: r0,
-                                unbalanced: true,
-                            },
-                            increment::Stall::Stalled {
-                                residual: r1,
-                                unbalanced: true,
-                            },
-                        ) => {
-                            let ratio = (r0 / r1) / (w[0].0 / w[1].0);
-                            r1 > 0.0 && (0.5..=2.0).contains(&ratio)
-                        }
-                        _ => false,
-                    });
+            // A limit point: over a decade of small increments the Newton stalls with the
+            // load unbalanced and a residual in proportion to the increment (the load beyond
+            // the start state that the contacts cannot carry), so no equilibrium continues the
+            // path. Three such increments in a row (h, h/4, h/16) are the evidence; shorter ones
+            // after them may stall at a floor of round-off (seen: residual ∝ h from 1e-3 down
+            // to 1e-6 of the stage, then 1.4e-7 at 2.4e-7) but must not grow back.
+            let proportional = |w: &[(f64, increment::Stall)]| match (w[0].1, w[1].1) {
+                (
+                    increment::Stall::Stalled {
+                        residual: r0,
+                        unbalanced: true,
+                    },
+                    increment::Stall::Stalled {
+                        residual: r1,
+                        unbalanced: true,
+                    },
+                ) => {
+                    let ratio = (r0 / r1) / (w[0].0 / w[1].0);
+                    r1 > 0.0 && (0.5..=2.0).contains(&ratio)
+                }
+                _ => false,
+            };
+            let residual = |s: &increment::Stall| match s {
+                increment::Stall::Stalled { residual, .. } => *residual,
+                increment::Stall::Diverged => f64::INFINITY,
+            };
+            let limit = (0..stalls.len().saturating_sub(2)).any(|i| {
+                stalls[i..i + 3].windows(2).all(proportional)
+                    && stalls[i + 3..]
+                        .iter()
+                        .all(|(_, s)| residual(s) <= residual(&stalls[i].1))
+            });
+            if self.settings.trace {
+                eprintln!("increments stalled (limit point: {limit}): {stalls:?}");
+            }
             if limit {
                 return IncrementOutcome::Limit;
             }
@@ -2291,6 +2345,7 @@ impl<const D: usize> Engine<D> {
             let h_ev = self.predict_event(st, &rates, stage);
             let h_full = h_ev
                 .min(t_end - st.param)
+                .min(h_cap)
                 .min(self.settings.max_step)
                 .min(self.turn_step(st, &rates, stage));
             let accepted = self.locate(st, &rates, stage, h_full, &mut ws);
@@ -2321,7 +2376,41 @@ impl<const D: usize> Engine<D> {
                     } else {
                         None
                     };
+                    // Energy quadrature control: where the path is curved, Simpson's rule
+                    // through the mid-step state is checked against the trapezoid rule; a
+                    // difference above 1e-7 of the run's energy scale means the step does not
+                    // resolve the path's curvature (seen: a fingertip's first slipping segment
+                    // put 3.5e-6 into the balance of an orange squeeze), so it is halved.
+                    let trapezoid = sm.as_ref().map(|_| {
+                        let mut t = s1.clone();
+                        self.accumulate(st, None, &mut t);
+                        t.energy
+                    });
                     self.accumulate(st, sm.as_ref(), &mut s1);
+                    if let Some(et) = trapezoid {
+                        let work = |e: &Energy| {
+                            e.obstacle_work.iter().sum::<f64>() + e.load_work + e.extra_work
+                        };
+                        let e = &s1.energy;
+                        let scale = work(e)
+                            .abs()
+                            .max(e.load_work.abs())
+                            .max(e.obstacle_work.iter().fold(0.0f64, |m, x| m.max(x.abs())))
+                            .max(1e-10 * self.force_scale(&s1) * self.length_scale);
+                        let diff = ((work(e) - e.dissipation) - (work(&et) - et.dissipation)).abs();
+                        let dt = s1.param - st.param;
+                        if diff > 1e-7 * scale && dt > 1e-9 * stage.length {
+                            if self.settings.trace {
+                                eprintln!(
+                                    "step halved: Simpson and trapezoid differ by {:.2e} of the energy scale over {dt:.3e}",
+                                    diff / scale
+                                );
+                            }
+                            h_cap = 0.5 * dt;
+                            continue;
+                        }
+                    }
+                    h_cap *= 4.0;
                     // A step whose end breaks equilibrium is no state (seen: a floating ellipse
                     // turning out of round fingers, its rigid amplitude blown up by a nearly
                     // singular saddle system to 1e290 while every contact broke). A runaway
@@ -2430,7 +2519,7 @@ impl<const D: usize> Engine<D> {
         let (wv, a, kind, wval) = self.worst_violation(&p);
         if self.settings.trace && a != usize::MAX {
             eprintln!(
-                "   stuck: worst violation {wv:e} (value {wval:e}) kind {kind} at node {} mode {:?}, probe h = {h_try:e}",
+                "   stuck: worst violation {wv:e} (value {wval:e}) of {kind:?} at node {} mode {:?}, probe h = {h_try:e}",
                 self.body.nodes[a], st.contacts[a].mode
             );
         }
@@ -2438,33 +2527,16 @@ impl<const D: usize> Engine<D> {
             return false;
         }
         match (kind, st.contacts[a].mode) {
-            (0, Mode::Free) => {
+            (EventFn::Gap, Mode::Free) => {
                 let Some(k) = self.touching(st, a, 10.0 * self.settings.gap_tol) else {
                     return false;
                 };
                 self.activate(st, a, k, None);
                 events.push(self.event(st, EventKind::A, a, k));
             }
-            (1, m) => {
-                let k = m.obstacle().unwrap_or(0);
-                let c = &mut st.contacts[a];
-                c.mode = Mode::Free;
-                c.force = SVector::zeros();
-                c.slip_dir = SVector::zeros();
-                events.push(self.event(st, EventKind::B, a, k));
-            }
-            (2, Mode::Stick { obstacle: k }) => {
-                let n = self.active_normal(st, a, k);
-                let rt = tangential(&st.contacts[a].force, &n);
-                let dir = if rt.norm() > 0.0 {
-                    -rt / rt.norm()
-                } else {
-                    SVector::zeros()
-                };
-                let c = &mut st.contacts[a];
-                c.mode = Mode::Slip { obstacle: k };
-                c.slip_dir = dir;
-                events.push(self.event(st, EventKind::C, a, k));
+            (EventFn::Normal, m) if m != Mode::Free => self.release(st, a, events),
+            (EventFn::Cone, Mode::Stick { .. }) => {
+                self.to_slip(st, a, Some(&rates.forces[a]), events)
             }
             _ => return false,
         }
@@ -2486,7 +2558,7 @@ impl<const D: usize> Engine<D> {
         let mut best: Option<State<D>> = None;
         // The last corrected state beyond the event (at `hi`).
         let mut hi_state: Option<(f64, State<D>)> = None;
-        let mut target: Option<(usize, u8)> = None;
+        let mut target: Option<(usize, EventFn)> = None;
         let (mut phi_lo, mut phi_hi) = (0.0, 0.0);
         // The root sought is φ + shift = 0: shift = 0 normally; ½ tol when the event function
         // starts at its boundary (grazing: e.g. a sticking node on the cone whose margin turns
@@ -2522,7 +2594,7 @@ impl<const D: usize> Engine<D> {
                     return Some(s1);
                 };
                 let tv = self.event_value(&s1, ta, tk) + shift;
-                let tol = if tk == 0 {
+                let tol = if tk == EventFn::Gap {
                     self.settings.gap_tol
                 } else {
                     self.settings.force_tol * self.force_scale(&s1)
@@ -2538,7 +2610,7 @@ impl<const D: usize> Engine<D> {
                 }
                 side = -1;
             } else {
-                let tol = if kind == 0 {
+                let tol = if kind == EventFn::Gap {
                     self.settings.gap_tol
                 } else {
                     self.settings.force_tol * self.force_scale(st)
@@ -2615,7 +2687,7 @@ impl<const D: usize> Engine<D> {
             let mut n_slip = 0;
             for c in &st.contacts {
                 if let Some(k) = c.mode.obstacle() {
-                    if self.obstacles[k].role == Role::Finger(f) {
+                    if self.obstacles[k].group == Some(f) {
                         n_active += 1;
                         if matches!(c.mode, Mode::Slip { .. }) {
                             n_slip += 1;
@@ -2630,18 +2702,16 @@ impl<const D: usize> Engine<D> {
         None
     }
 
-    /// The thesis's contact sets: (𝕀 finger 0, 𝕁 finger 1, 𝕂 table, ℙ sliding) as mesh node ids.
-    pub fn contact_sets(&self, st: &State<D>) -> ContactSets {
-        let mut s = ContactSets::default();
+    /// The active contacts of a state as mesh node ids: per obstacle, and the sliding ones.
+    pub fn active_sets(&self, st: &State<D>) -> ActiveSets {
+        let mut s = ActiveSets {
+            by_obstacle: vec![Vec::new(); self.obstacles.len()],
+            sliding: Vec::new(),
+        };
         for (a, c) in st.contacts.iter().enumerate() {
             let Some(k) = c.mode.obstacle() else { continue };
             let node = self.body.nodes[a];
-            match self.obstacles[k].role {
-                Role::Finger(0) => s.finger_i.push(node),
-                Role::Finger(_) => s.finger_j.push(node),
-                Role::Table => s.table.push(node),
-                Role::Other => s.other.push(node),
-            }
+            s.by_obstacle[k].push(node);
             if matches!(c.mode, Mode::Slip { .. }) {
                 s.sliding.push(node);
             }

@@ -32,12 +32,12 @@ pub mod problem;
 
 pub use condense::{Condensed, ElasticBody};
 pub use engine::{
-    ContactSets, Energy, Engine, Event, EventKind, Invariants, Mode, NodeContact, Settings, Stage,
+    ActiveSets, Energy, Engine, Event, EventKind, Invariants, Mode, NodeContact, Settings, Stage,
     StageResult, State, Status, Would,
 };
 /// Re-export: the vector types of the public API.
 pub use nalgebra;
-pub use obstacle::{Obstacle, Role, Shape};
+pub use obstacle::{Obstacle, Shape};
 pub use problem::{apply_step, AnyProblem, BodySpec, ContactProblem, RunResult, Step};
 
 /// Errors of the contact layer (bad input or a breakdown; physical outcomes are a `Status`).

@@ -39,20 +39,11 @@ pub enum Shape<const D: usize> {
     },
 }
 
-/// What an obstacle is for: the thesis's contact sets are built from this (fingers 𝕀, 𝕁, table 𝕂).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Role {
-    /// Finger number `0` (set 𝕀) or `1` (set 𝕁).
-    Finger(usize),
-    /// The supporting table (set 𝕂).
-    Table,
-    /// Anything else (an indenter, a tilted plane, …).
-    Other,
-}
-
-/// A rigid obstacle with its friction coefficient.
+/// A rigid obstacle with its friction coefficient. Unknown fields are refused (a problem file
+/// from before `group` replaced `role` must be updated, not read with its gross-slip groups
+/// silently gone).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Obstacle<const D: usize> {
     /// Name used in event logs and reports.
     pub name: String,
@@ -60,8 +51,12 @@ pub struct Obstacle<const D: usize> {
     pub shape: Shape<D>,
     /// Coulomb friction coefficient μ ≥ 0 between body and obstacle (0: frictionless).
     pub friction: f64,
-    /// Role in the grasp (which contact set its contacts belong to).
-    pub role: Role,
+    /// The rigid part this obstacle belongs to, if any: a stage's gross-slip stop names groups
+    /// ([`crate::Stage::stop_on_gross_slip`]: every contact of the group slips). The engine
+    /// knows nothing else of what an obstacle is for (fingers and tables are the grasp
+    /// layer's).
+    #[serde(default)]
+    pub group: Option<usize>,
 }
 
 /// Smallest `h > 0` with `a h² + b h + c = 0` for `c > 0` (a function positive at 0).
@@ -251,7 +246,7 @@ mod tests {
                 radius: 1.0,
             },
             friction: 0.0,
-            role: Role::Other,
+            group: None,
         };
         let x = Vector3::new(0.5, 0.0, 0.0);
         let off = Vector3::zeros();
@@ -276,7 +271,7 @@ mod tests {
                 extent: 1.0,
             },
             friction: 0.3,
-            role: Role::Finger(0),
+            group: Some(0),
         };
         let off = nalgebra::Vector2::zeros();
         assert_eq!(s.gap(&nalgebra::Vector2::new(0.5, 0.2), &off), Some(0.2));

@@ -8,7 +8,7 @@ use softgrasp_mesh::{TetMesh, TriMesh};
 use std::path::Path;
 
 use crate::condense::ElasticBody;
-use crate::engine::{ContactSets, Engine, Event, Invariants, Settings, Stage, State, Status};
+use crate::engine::{ActiveSets, Engine, Event, Invariants, Settings, Stage, State, Status};
 use crate::obstacle::Obstacle;
 use crate::ContactError;
 
@@ -220,8 +220,8 @@ pub struct RunResult<const D: usize> {
     pub worst: Invariants,
     /// Total force of each obstacle on the body at the end (N).
     pub obstacle_forces: Vec<SVector<f64, D>>,
-    /// Contact sets at the end.
-    pub contact_sets: ContactSets,
+    /// Active contacts at the end.
+    pub active_sets: ActiveSets,
     /// States after the segments with events (with `Settings::record_states`).
     pub history: Vec<State<D>>,
 }
@@ -355,7 +355,7 @@ impl<const D: usize> ContactProblem<D> {
         Ok(RunResult {
             stages,
             events,
-            contact_sets: eng.contact_sets(&st),
+            active_sets: eng.active_sets(&st),
             state: st,
             worst,
             obstacle_forces,

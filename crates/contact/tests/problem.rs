@@ -3,7 +3,7 @@ mod support;
 use support::*;
 
 use softgrasp_contact::problem::{AnyProblem, BodySpec, ContactProblem, Step};
-use softgrasp_contact::{Obstacle, Role, Shape, Stage, Status};
+use softgrasp_contact::{Obstacle, Shape, Stage, Status};
 use softgrasp_fem::Material;
 
 /// A small frictional sphere indentation of a pinned block (then a tangential pull).
@@ -34,7 +34,7 @@ fn indentation_problem() -> ContactProblem<3> {
             radius: 0.05,
         },
         friction: 0.0,
-        role: Role::Finger(0),
+        group: Some(0),
     };
     ContactProblem {
         body: BodySpec::Tet {
@@ -128,7 +128,7 @@ fn planar_block_on_an_inclined_line() {
                     normal: Vector2::new(0.0, 1.0),
                 },
                 friction: mu,
-                role: Role::Table,
+                group: None,
             }],
             settings: Default::default(),
             steps: vec![Step::Run(Stage::load(1.0))],

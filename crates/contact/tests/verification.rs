@@ -3,8 +3,8 @@ mod support;
 use support::*;
 
 use softgrasp_contact::{
-    Engine, EventKind, Invariants, Mode, Obstacle, Role, Settings, Shape, Stage, StageResult,
-    State, Status,
+    Engine, EventKind, Invariants, Mode, Obstacle, Settings, Shape, Stage, StageResult, State,
+    Status,
 };
 use softgrasp_fem::Material;
 
@@ -238,7 +238,7 @@ fn hertz_quarter(cells_per_a: usize, mu: f64) -> HertzRun {
             radius: r,
         },
         friction: mu,
-        role: Role::Finger(0),
+        group: Some(0),
     };
     let eng = engine(body, vec![sphere]);
     let mut st = eng.initial_state();
@@ -589,7 +589,7 @@ fn indented_cylinder(
             radius: r,
         },
         friction: 0.0,
-        role: Role::Finger(0),
+        group: Some(0),
     };
     let eng = Engine::new(body.condense().unwrap(), vec![circle], Settings::default()).unwrap();
     let mut st = eng.initial_state();

@@ -5,18 +5,68 @@
 //! [`Step`](softgrasp_contact::Step) and records it, so the script of any run — or of a lift
 //! test on a copy of it — is a [`ContactProblem`] that replays exactly (`softgrasp contact
 //! replay`). The thesis's contact sets 𝕀, 𝕁 (fingers), 𝕂 (table) and ℙ (sliding) are read
-//! off the obstacles' roles ([`softgrasp_contact::ContactSets`]).
+//! off the engine's active sets by what each obstacle is for ([`Role`], [`ContactSets`]): the
+//! contact engine itself knows only obstacle groups (the gross-slip stop), not fingers or
+//! tables.
 use nalgebra::SVector;
 use serde::{Deserialize, Serialize};
 use softgrasp_contact::problem::{apply_step, ContactProblem, Step};
 use softgrasp_contact::{
-    ContactError, Engine, Event, Invariants, Mode, Role, Stage, StageResult, State, Status, Would,
+    ContactError, Engine, Event, Invariants, Mode, Stage, StageResult, State, Status, Would,
 };
+
+/// What an obstacle of a grasp is for: the thesis's contact sets are built from this.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Role {
+    /// Finger number `0` (set 𝕀) or `1` (set 𝕁); its obstacle is in engine group `Some(i)`.
+    Finger(usize),
+    /// The supporting table (set 𝕂).
+    Table,
+    /// Anything else (an indenter, a tilted plane, …).
+    Other,
+}
+
+/// The contact sets of the thesis (§2.3.1), as mesh node ids.
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ContactSets {
+    /// 𝕀: nodes touching finger 0.
+    pub finger_i: Vec<usize>,
+    /// 𝕁: nodes touching finger 1.
+    pub finger_j: Vec<usize>,
+    /// 𝕂: nodes touching the table.
+    pub table: Vec<usize>,
+    /// Nodes touching other obstacles.
+    pub other: Vec<usize>,
+    /// ℙ: sliding nodes (any obstacle).
+    pub sliding: Vec<usize>,
+}
+
+impl ContactSets {
+    /// The sets of the engine's active contacts `a`, obstacle `k` having role `roles[k]`.
+    pub fn new(a: softgrasp_contact::ActiveSets, roles: &[Role]) -> Self {
+        let mut s = ContactSets {
+            sliding: a.sliding,
+            ..Default::default()
+        };
+        for (k, nodes) in a.by_obstacle.into_iter().enumerate() {
+            match roles.get(k).copied().unwrap_or(Role::Other) {
+                Role::Finger(0) => s.finger_i.extend(nodes),
+                Role::Finger(_) => s.finger_j.extend(nodes),
+                Role::Table => s.table.extend(nodes),
+                Role::Other => s.other.extend(nodes),
+            }
+        }
+        s
+    }
+}
 
 /// A run of the engine with its script and its accumulated events and invariants.
 pub struct Run<const D: usize> {
     /// The engine.
     pub eng: Engine<D>,
+    /// What each obstacle of the engine is for (same order).
+    pub roles: Vec<Role>,
     /// The current state.
     pub st: State<D>,
     /// Every step applied so far, in order.
@@ -32,20 +82,54 @@ pub struct Run<const D: usize> {
 }
 
 impl<const D: usize> Run<D> {
-    /// Starts from the engine's initial state (energy accumulators reset).
-    pub fn new(eng: Engine<D>) -> Self {
+    /// Starts from the engine's initial state (energy accumulators reset); `roles[k]` says
+    /// what obstacle `k` is for. A finger's obstacle must be in the engine group of its number
+    /// (the group the gross-slip stops of lift and margin tests name).
+    pub fn new(eng: Engine<D>, roles: Vec<Role>) -> Result<Self, ContactError> {
+        if roles.len() != eng.obstacles.len() {
+            return Err(ContactError::InvalidInput {
+                reason: format!(
+                    "{} roles for {} obstacles",
+                    roles.len(),
+                    eng.obstacles.len()
+                ),
+            });
+        }
+        for (k, (r, o)) in roles.iter().zip(&eng.obstacles).enumerate() {
+            if let Role::Finger(i) = r {
+                if o.group != Some(*i) {
+                    return Err(ContactError::InvalidInput {
+                        reason: format!(
+                            "obstacle {k} ({}) is finger {i} but in group {:?}",
+                            o.name, o.group
+                        ),
+                    });
+                }
+            }
+        }
         let mut st = eng.initial_state();
         eng.reset_energy(&mut st);
         let worst = eng.invariants(&st);
-        Run {
+        Ok(Run {
             eng,
+            roles,
             st,
             script: Vec::new(),
             events: Vec::new(),
             worst,
             homotopy_fallbacks: 0,
             increments: 0,
-        }
+        })
+    }
+
+    /// The thesis's contact sets of a state of this run.
+    pub fn contact_sets_of(&self, st: &State<D>) -> ContactSets {
+        ContactSets::new(self.eng.active_sets(st), &self.roles)
+    }
+
+    /// The thesis's contact sets of the current state.
+    pub fn contact_sets(&self) -> ContactSets {
+        self.contact_sets_of(&self.st)
     }
 
     /// Applies and records one step; a stage's events and invariants are accumulated.
@@ -64,12 +148,11 @@ impl<const D: usize> Run<D> {
     /// Obstacle indices of the fingers, in finger order.
     pub fn fingers(&self) -> Vec<usize> {
         let mut f: Vec<(usize, usize)> = self
-            .eng
-            .obstacles
+            .roles
             .iter()
             .enumerate()
-            .filter_map(|(k, o)| match o.role {
-                Role::Finger(i) => Some((i, k)),
+            .filter_map(|(k, r)| match r {
+                Role::Finger(i) => Some((*i, k)),
                 _ => None,
             })
             .collect();
@@ -82,7 +165,7 @@ impl<const D: usize> Run<D> {
     pub fn finger_groups(&self) -> Vec<usize> {
         self.fingers()
             .iter()
-            .filter_map(|&k| match self.eng.obstacles[k].role {
+            .filter_map(|&k| match self.roles[k] {
                 Role::Finger(i) => Some(i),
                 _ => None,
             })
@@ -421,7 +504,7 @@ fn closest_to_cone<const D: usize>(eng: &Engine<D>, st: &State<D>, groups: &[usi
         let mut worst = f64::INFINITY;
         for (a, c) in st.contacts.iter().enumerate() {
             let Some(k) = c.mode.obstacle() else { continue };
-            if eng.obstacles[k].role != Role::Finger(f) {
+            if eng.obstacles[k].group != Some(f) {
                 continue;
             }
             let x = eng.position(st, a);
@@ -445,7 +528,7 @@ fn gross_slip_of<const D: usize>(eng: &Engine<D>, st: &State<D>, f: usize) -> bo
     let mut slip = 0;
     for c in &st.contacts {
         if let Some(k) = c.mode.obstacle() {
-            if eng.obstacles[k].role == Role::Finger(f) {
+            if eng.obstacles[k].group == Some(f) {
                 n += 1;
                 if matches!(c.mode, Mode::Slip { .. }) {
                     slip += 1;
@@ -465,7 +548,7 @@ pub fn lift<const D: usize>(
 ) -> Result<(StageResult<D>, bool), ContactError> {
     let moves: Vec<(usize, SVector<f64, D>)> = run.fingers().iter().map(|&k| (k, up)).collect();
     let r = translate(run, &moves, height)?;
-    let off_table = run.eng.contact_sets(&run.st).table.is_empty();
+    let off_table = run.contact_sets().table.is_empty();
     let ok = r.status.completed() && off_table;
     Ok((r, ok))
 }

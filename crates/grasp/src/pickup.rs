@@ -37,9 +37,7 @@ use nalgebra::Vector3;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use softgrasp_contact::problem::{BodySpec as ContactBody, ContactProblem, Step};
-use softgrasp_contact::{
-    ContactSets, Event, EventKind, Invariants, Mode, Obstacle, Role, Shape, Status, Would,
-};
+use softgrasp_contact::{Event, EventKind, Invariants, Mode, Obstacle, Shape, Status, Would};
 use softgrasp_fem::Material;
 use softgrasp_mesh::TetMesh;
 use std::ops::ControlFlow;
@@ -587,7 +585,7 @@ impl PickupSetup {
                 radius: r,
             },
             friction: mu_finger,
-            role: Role::Finger(f),
+            group: Some(f),
         };
         let table = Obstacle {
             name: "table".into(),
@@ -596,7 +594,7 @@ impl PickupSetup {
                 normal: z,
             },
             friction: mu_table,
-            role: Role::Table,
+            group: None,
         };
         Ok(PickupSetup {
             name,
@@ -627,6 +625,15 @@ impl PickupSetup {
                 least_squeeze_force: hold.squeeze,
             },
         })
+    }
+
+    /// What the obstacles are for, in their order: finger 0, finger 1, table.
+    pub fn roles(&self) -> Vec<drivers::Role> {
+        vec![
+            drivers::Role::Finger(0),
+            drivers::Role::Finger(1),
+            drivers::Role::Table,
+        ]
     }
 
     /// The contact problem of this setup with an empty script.
@@ -791,8 +798,8 @@ pub struct ContactNodes {
     pub sliding: Vec<usize>,
 }
 
-impl From<ContactSets> for ContactNodes {
-    fn from(s: ContactSets) -> Self {
+impl From<drivers::ContactSets> for ContactNodes {
+    fn from(s: drivers::ContactSets) -> Self {
         ContactNodes {
             finger1: s.finger_i,
             finger2: s.finger_j,
@@ -1150,7 +1157,7 @@ fn attempt(
         return Ok(Attempt::Done(Box::new(result)));
     }
     let eng = base.engine()?;
-    let mut run = Run::new(eng);
+    let mut run = Run::new(eng, setup.roles())?;
     let mut stage_of_event: Vec<String> = Vec::new();
     let label_events = |run: &Run<3>, labels: &mut Vec<String>, stage: &str| {
         while labels.len() < run.events.len() {
@@ -1346,7 +1353,7 @@ fn attempt(
             StrainMeasure::Fingertip => tip_strain,
             StrainMeasure::Element => strain,
         };
-        let sets = run.eng.contact_sets(&run.st);
+        let sets = run.contact_sets();
         let ff = [
             run.eng.obstacle_force(&run.st, 0),
             run.eng.obstacle_force(&run.st, 1),
@@ -1408,7 +1415,7 @@ fn attempt(
     result.lift_test_invariants = lift_worst;
     // State at the pass (or at the end of the squeeze).
     let u = run.eng.full_displacement(&run.st);
-    result.contact_nodes = run.eng.contact_sets(&run.st).into();
+    result.contact_nodes = run.contact_sets().into();
     let ff = [
         run.eng.obstacle_force(&run.st, 0),
         run.eng.obstacle_force(&run.st, 1),
@@ -1446,7 +1453,7 @@ fn attempt(
         return Ok(Attempt::Missing(missing));
     }
     result.work_lift = Some(finger_work(&run) - w0);
-    result.contact_nodes_lifted = Some(run.eng.contact_sets(&run.st).into());
+    result.contact_nodes_lifted = Some(run.contact_sets().into());
     if settings.keep_states {
         result
             .snapshots
@@ -1479,7 +1486,7 @@ fn attempt(
             s @ (Status::Completed | Status::Stopped { .. } | Status::Unsupported { .. }) => {
                 Some(FailReason::SlippedDuringLift {
                     status: s,
-                    table_contacts: run.eng.contact_sets(&run.st).table.len(),
+                    table_contacts: run.contact_sets().table.len(),
                 })
             }
             s => Some(FailReason::SolverBreakdown {

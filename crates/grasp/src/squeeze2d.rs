@@ -47,8 +47,8 @@ use nalgebra::{Matrix3, Vector2};
 use serde::{Deserialize, Serialize};
 use softgrasp_contact::engine::worst_of;
 use softgrasp_contact::{
-    ElasticBody, Engine, EventKind, Invariants, Mode, Obstacle, Role, Settings, Shape, Stage,
-    State, Status,
+    ElasticBody, Engine, EventKind, Invariants, Mode, Obstacle, Settings, Shape, Stage, State,
+    Status,
 };
 use softgrasp_fem::Material;
 use softgrasp_mesh::generate::planar::Planar;
@@ -541,7 +541,7 @@ impl Squeeze2dSetup {
                 name: format!("finger{k}"),
                 shape,
                 friction: settings.mu,
-                role: Role::Finger(k),
+                group: Some(k),
             }
         });
         let squeeze = settings

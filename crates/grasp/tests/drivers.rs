@@ -2,9 +2,9 @@
 //! replay of their scripts.
 use softgrasp_contact::nalgebra::{SVector, Vector3};
 use softgrasp_contact::problem::{BodySpec, ContactProblem, Step};
-use softgrasp_contact::{EventKind, Obstacle, Role, Shape, Stage, Status};
+use softgrasp_contact::{EventKind, Obstacle, Shape, Stage, Status};
 use softgrasp_fem::Material;
-use softgrasp_grasp::drivers::{self, LiftOutcome, Run};
+use softgrasp_grasp::drivers::{self, LiftOutcome, Role, Run};
 
 fn v3(x: f64, y: f64, z: f64) -> SVector<f64, 3> {
     Vector3::new(x, y, z)
@@ -19,6 +19,9 @@ fn assert_invariants(w: &softgrasp_contact::Invariants, what: &str) {
         panic!("{what}: {e}");
     }
 }
+
+/// What the obstacles of [`pickup_problem`] are for, in order.
+const GRASP_ROLES: [Role; 3] = [Role::Finger(0), Role::Finger(1), Role::Table];
 
 fn pickup_problem(depth: f64) -> ContactProblem<3> {
     pickup_problem_with(depth, 0.8, Material::new(2e4, 0.3, 1000.0).unwrap())
@@ -45,7 +48,7 @@ fn pickup_problem_with(depth: f64, mu: f64, material: Material) -> ContactProble
             radius: r,
         },
         friction: mu,
-        role: Role::Finger(f),
+        group: Some(f),
     };
     let table = Obstacle {
         name: "table".into(),
@@ -54,7 +57,7 @@ fn pickup_problem_with(depth: f64, mu: f64, material: Material) -> ContactProble
             normal: v3(0.0, 0.0, 1.0),
         },
         friction: mu,
-        role: Role::Table,
+        group: None,
     };
     let z = v3(0.0, 0.0, 0.0);
     ContactProblem {
@@ -87,7 +90,7 @@ fn pickup_problem_with(depth: f64, mu: f64, material: Material) -> ContactProble
 #[test]
 fn settle_squeeze_lift_test_and_lift() {
     let prob = pickup_problem(0.003);
-    let mut run = Run::new(prob.engine().unwrap());
+    let mut run = Run::new(prob.engine().unwrap(), GRASP_ROLES.to_vec()).unwrap();
     // Algorithm 1: settle; the table carries the weight.
     let r = drivers::settle(&mut run).unwrap();
     assert_eq!(r.status, Status::Completed);
@@ -95,7 +98,7 @@ fn settle_squeeze_lift_test_and_lift() {
     let w = drivers::total_load(&run.eng);
     let ft = run.eng.obstacle_force(&run.st, 2);
     assert!((ft + w).norm() < 1e-9 * w.norm());
-    assert!(run.eng.contact_sets(&run.st).finger_i.is_empty());
+    assert!(run.contact_sets().finger_i.is_empty());
     // Lift test before squeezing: no finger contact, nothing liftable, and the body cannot be
     // held (a physical outcome, not a breakdown).
     let (t0, _) = drivers::lift_test(&mut run, 2, 1.0).unwrap();
@@ -119,7 +122,7 @@ fn settle_squeeze_lift_test_and_lift() {
         .unwrap();
         assert_eq!(r.status, Status::Completed, "squeeze step {step}");
         assert_invariants(&r.worst, "squeeze");
-        let sets = run.eng.contact_sets(&run.st);
+        let sets = run.contact_sets();
         assert!(!sets.finger_i.is_empty() && !sets.finger_j.is_empty());
         let (t, script) = drivers::lift_test(&mut run, 2, 2.0).unwrap();
         assert_invariants(&t.invariants, "lift test");
@@ -171,7 +174,7 @@ fn high_friction_squeeze_completes() {
     for mu in [1.0, 1.5] {
         // The benchmark object's material (docs/benchmarks/contact.md).
         let prob = pickup_problem_with(0.003, mu, Material::new(1e5, 0.4, 1000.0).unwrap());
-        let mut run = Run::new(prob.engine().unwrap());
+        let mut run = Run::new(prob.engine().unwrap(), GRASP_ROLES.to_vec()).unwrap();
         let r = drivers::settle(&mut run).unwrap();
         assert_eq!(r.status, Status::Completed, "μ = {mu}: settle");
         for step in 0..8 {
@@ -184,7 +187,7 @@ fn high_friction_squeeze_completes() {
             assert_eq!(r.status, Status::Completed, "μ = {mu}, squeeze step {step}");
             assert_invariants(&r.worst, "high-friction squeeze");
         }
-        let sets = run.eng.contact_sets(&run.st);
+        let sets = run.contact_sets();
         assert!(!sets.finger_i.is_empty() && !sets.finger_j.is_empty());
     }
 }
@@ -194,7 +197,7 @@ fn high_friction_squeeze_completes() {
 #[test]
 fn scripted_moves_are_checked() {
     let prob = pickup_problem(0.003);
-    let mut run = Run::new(prob.engine().unwrap());
+    let mut run = Run::new(prob.engine().unwrap(), GRASP_ROLES.to_vec()).unwrap();
     drivers::settle(&mut run).unwrap();
     // finger 0 moved 5 mm into the block: refused, the error names the obstacle
     let e = run
@@ -217,7 +220,7 @@ fn scripted_moves_are_checked() {
     run.step(Step::TransferToLoad { obstacle: 2 }).unwrap();
     let after = run.eng.invariants(&run.st);
     assert!(after.equilibrium <= 1e-12 && before.equilibrium <= 1e-12);
-    assert!(run.eng.contact_sets(&run.st).table.is_empty());
+    assert!(run.contact_sets().table.is_empty());
 }
 
 /// Issue #11: a stuffed round mesh stands on ONE lowest node (its centre of mass off that
@@ -252,7 +255,7 @@ fn round_preset_on_its_lowest_node_settles_or_is_unsupported() {
                 normal: v3(0.0, 0.0, 1.0),
             },
             friction: 0.5,
-            role: Role::Table,
+            group: None,
         };
         let prob = ContactProblem {
             body: BodySpec::Tet {
@@ -266,7 +269,7 @@ fn round_preset_on_its_lowest_node_settles_or_is_unsupported() {
             settings: Default::default(),
             steps: vec![],
         };
-        let mut run = Run::new(prob.engine().unwrap());
+        let mut run = Run::new(prob.engine().unwrap(), vec![Role::Table]).unwrap();
         let r = drivers::settle(&mut run).unwrap();
         eprintln!(
             "{name} edge {edge}: {:?}, {} events, {} increments",

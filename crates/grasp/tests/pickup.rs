@@ -344,7 +344,7 @@ fn a_body_in_a_random_orientation_comes_to_rest_on_a_facet() {
             assert!(bi >= 0.0, "barycentric {bi}");
         }
         // and it settles there
-        let mut run = Run::new(setup.problem(&s).engine().unwrap());
+        let mut run = Run::new(setup.problem(&s).engine().unwrap(), setup.roles()).unwrap();
         for k in 0..2 {
             run.step(softgrasp_contact::Step::SetEnabled {
                 obstacle: k,
@@ -387,7 +387,10 @@ fn the_pickup_script_replays() {
         (held.norm() - r.weight).abs() <= 1e-9 * r.weight,
         "{held:?}"
     );
-    assert!(rr.contact_sets.table.is_empty());
+    assert!(
+        rr.active_sets.by_obstacle[2].is_empty(),
+        "table contacts left"
+    );
 }
 
 /// The same input gives the same setup (resting facet, candidates) and the same result, run

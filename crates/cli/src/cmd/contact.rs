@@ -6,7 +6,7 @@ use anyhow::{bail, Context};
 use serde::Serialize;
 use softgrasp::contact::block::{box_tets, graded, graded_sym};
 use softgrasp::contact::problem::{AnyProblem, BodySpec, ContactProblem, RunResult, Step};
-use softgrasp::contact::{Event, Invariants, Obstacle, Role, Shape, Stage};
+use softgrasp::contact::{Event, Invariants, Obstacle, Shape, Stage};
 use softgrasp::fem::Material;
 use softgrasp::mesh::io::vtu::{write_pvd, write_vtu, Field, FieldData};
 use std::path::{Path, PathBuf};
@@ -188,7 +188,7 @@ fn indent(a: IndentArgs, ctx: &Ctx) -> anyhow::Result<ExitCode> {
             radius: r,
         },
         friction: a.friction,
-        role: Role::Finger(0),
+        group: Some(0),
     };
     let mut steps = vec![Step::Run(Stage::translate(vec![v(0.0, 0.0, -1.0)], depth))];
     if a.pull > 0.0 {
@@ -363,7 +363,7 @@ fn finish<const D: usize, I: Serialize>(
             .map(|f| f.iter().copied().collect())
             .collect(),
         contact_nodes: active,
-        sliding_nodes: res.contact_sets.sliding.len(),
+        sliding_nodes: res.active_sets.sliding.len(),
         finger_work: res.state.energy.obstacle_work.iter().sum(),
         dissipation: res.state.energy.dissipation,
         hertz,

@@ -838,7 +838,7 @@ impl<const D: usize> Engine<D> {
 mod tests {
     use super::*;
     use crate::block::{box_tets, graded, graded_sym};
-    use crate::obstacle::{Role, Shape};
+    use crate::obstacle::Shape;
     use crate::ElasticBody;
     use nalgebra::Vector3;
     use std::cell::RefCell;
@@ -891,7 +891,7 @@ mod tests {
                 radius: r,
             },
             friction: 0.0,
-            role: Role::Finger(0),
+            group: Some(0),
         };
         let mut eng =
             Engine::new(body.condense().unwrap(), vec![sphere], Settings::default()).unwrap();

@@ -308,17 +308,12 @@ pub struct StageResult<const D: usize> {
     pub states: Vec<State<D>>,
 }
 
-/// The contact sets of the thesis (§2.3.1), as mesh node indices.
+/// The active contacts of a state, as mesh node ids (the grasp layer reads the thesis's sets
+/// 𝕀, 𝕁, 𝕂 off them by what each obstacle is for).
 #[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub struct ContactSets {
-    /// 𝕀: nodes touching finger 0.
-    pub finger_i: Vec<usize>,
-    /// 𝕁: nodes touching finger 1.
-    pub finger_j: Vec<usize>,
-    /// 𝕂: nodes touching the table.
-    pub table: Vec<usize>,
-    /// Nodes touching other obstacles.
-    pub other: Vec<usize>,
+pub struct ActiveSets {
+    /// Per obstacle (in the engine's order): the nodes touching it.
+    pub by_obstacle: Vec<Vec<usize>>,
     /// ℙ: sliding nodes (any obstacle).
     pub sliding: Vec<usize>,
 }

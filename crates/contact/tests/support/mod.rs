@@ -73,7 +73,7 @@ pub fn table(mu: f64) -> Obstacle<3> {
             normal: v3(0.0, 0.0, 1.0),
         },
         friction: mu,
-        role: softgrasp_contact::Role::Table,
+        group: None,
     }
 }
 
@@ -87,7 +87,7 @@ pub fn indenter(r: f64) -> Obstacle<3> {
             radius: r,
         },
         friction: 0.0,
-        role: softgrasp_contact::Role::Finger(0),
+        group: Some(0),
     }
 }
 
