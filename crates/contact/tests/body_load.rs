@@ -4,8 +4,7 @@
 mod support;
 use support::*;
 
-use softgrasp_contact::{Engine, Settings, Stage, State, Status};
-use softgrasp_fem::Material;
+use softgrasp_contact::{Engine, Stage, State, Status};
 
 /// A floating 4 × 4 × 2 cm block on four corner feet, gravity along −z.
 fn block(mu: f64) -> Engine<3> {
@@ -18,32 +17,7 @@ fn block(mu: f64) -> Engine<3> {
             p[2] = 0.001;
         }
     }
-    let mat = Material::new(1e6, 0.3, 1000.0).unwrap();
-    let body = body_from_mesh(
-        &mesh,
-        &mat,
-        [0.0, 0.0, -9.8],
-        |_| [false; 3],
-        |x| x[2] <= 0.001,
-    );
-    Engine::new(
-        body.condense().unwrap(),
-        vec![table(mu)],
-        Settings::default(),
-    )
-    .unwrap()
-}
-
-fn ramp_extra(length: f64) -> Stage<3> {
-    Stage {
-        length,
-        velocity: vec![],
-        load_rate: 0.0,
-        extra_rate: 1.0,
-        stop_on_gross_slip: vec![],
-        stop_on_slip: None,
-        stop_on_motion: None,
-    }
+    floating_on_table(&mesh, 1e6, mu, 0.001)
 }
 
 /// `½ uᵀ K u` straight from the full stiffness and the recovered displacement.
@@ -81,7 +55,7 @@ fn gravity_as_a_body_load_equals_the_load_factor_path() {
     let g = eng.body.load.clone();
     eng.set_body_load(&mut by_beta, &g).unwrap();
     eng.reset_energy(&mut by_beta);
-    let r2 = eng.run_stage(&mut by_beta, &ramp_extra(1.0));
+    let r2 = eng.run_stage(&mut by_beta, &Stage::extra(1.0));
     assert_eq!(r2.status, Status::Completed);
     assert_invariants(&r2.worst, "body-load ramp");
     assert!((by_beta.extra_factor - 1.0).abs() < 1e-12);
@@ -132,7 +106,7 @@ fn a_sideways_body_pull_is_carried_by_the_table_until_it_slides() {
         .flat_map(|f| [0.3 * f[2].abs(), 0.0, 0.0])
         .collect();
     eng.set_body_load(&mut st, &pull).unwrap();
-    let r = eng.run_stage(&mut st, &ramp_extra(1.0));
+    let r = eng.run_stage(&mut st, &Stage::extra(1.0));
     assert_eq!(r.status, Status::Completed, "{:?}", r.status);
     assert_invariants(&r.worst, "sideways pull");
     let weight: f64 = eng.body.load.iter().skip(2).step_by(3).sum();
@@ -146,7 +120,7 @@ fn a_sideways_body_pull_is_carried_by_the_table_until_it_slides() {
     assert!(rel(e, direct_strain_energy(&eng, &st)) < 1e-9);
     assert!(eng.full_residual(&st) < 1e-9);
     // Pull on to 0.8 of the weight: past μ = 0.5 the block slides (a physical outcome).
-    let r = eng.run_stage(&mut st, &ramp_extra(1.7));
+    let r = eng.run_stage(&mut st, &Stage::extra(1.7));
     assert!(
         matches!(r.status, Status::Unsupported { .. }),
         "{:?}",
@@ -200,7 +174,7 @@ fn a_block_pulled_past_mu_w_reaches_the_limit_point_within_spec() {
         .flat_map(|f| [frac * f[2].abs(), 0.0, 0.0])
         .collect();
     eng.set_body_load(&mut st, &pull).unwrap();
-    let r = eng.run_stage(&mut st, &ramp_extra(2.0));
+    let r = eng.run_stage(&mut st, &Stage::extra(2.0));
     assert!(
         matches!(r.status, Status::Unsupported { .. }),
         "{:?}",

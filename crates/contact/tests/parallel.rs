@@ -16,15 +16,7 @@ fn pull_stage(eng: &Engine<3>, st: &mut State<3>, frac: f64, length: f64) -> Sta
         .flat_map(|f| [frac * f[2].abs(), 0.25 * frac * f[2].abs(), 0.0])
         .collect();
     eng.set_body_load(st, &pull).unwrap();
-    Stage {
-        length,
-        velocity: vec![],
-        load_rate: 0.0,
-        extra_rate: 1.0,
-        stop_on_gross_slip: vec![],
-        stop_on_slip: None,
-        stop_on_motion: None,
-    }
+    Stage::extra(length)
 }
 
 fn same(a: &(StageResult<3>, State<3>), b: &(StageResult<3>, State<3>), what: &str) {

@@ -439,13 +439,10 @@ pub fn margin_test<const D: usize>(
         },
         Step::SetBodyLoad { load },
         Step::Run(Stage {
-            length: cap,
-            velocity: vec![],
-            load_rate: 0.0,
-            extra_rate: 1.0,
             stop_on_gross_slip: groups.clone(),
             stop_on_slip: Some(slip),
             stop_on_motion: motion,
+            ..Stage::extra(cap)
         }),
     ];
     let mut last = None;

@@ -220,6 +220,20 @@ impl<const D: usize> Stage<D> {
         }
     }
 
+    /// A stage that only ramps the extra load's factor β by `length` (a body load set by
+    /// [`crate::Engine::set_body_load`] or an extra load).
+    pub fn extra(length: f64) -> Self {
+        Stage {
+            length,
+            velocity: vec![],
+            load_rate: 0.0,
+            extra_rate: 1.0,
+            stop_on_gross_slip: vec![],
+            stop_on_slip: None,
+            stop_on_motion: None,
+        }
+    }
+
     /// A stage translating obstacles by `velocity` (per unit parameter) over `length`.
     pub fn translate(velocity: Vec<SVector<f64, D>>, length: f64) -> Self {
         Stage {

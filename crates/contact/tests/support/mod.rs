@@ -96,15 +96,14 @@ pub fn indenter(r: f64) -> Obstacle<3> {
 pub fn flat_block(mu: f64) -> Engine<3> {
     let xs: Vec<f64> = (0..=4).map(|i| 0.015 * i as f64).collect();
     let zs: Vec<f64> = vec![0.0, 0.0075, 0.015];
-    let mesh = box_tets(&xs, &xs, &zs);
-    let mat = Material::new(1e5, 0.3, 1000.0).unwrap();
-    let body = body_from_mesh(
-        &mesh,
-        &mat,
-        [0.0, 0.0, -9.8],
-        |_| [false; 3],
-        |x| x[2] <= 1e-9,
-    );
+    floating_on_table(&box_tets(&xs, &xs, &zs), 1e5, mu, 1e-9)
+}
+
+/// A floating body of `mesh` (Young's modulus `young`, ν = 0.3, ρ = 1000 kg/m³, gravity
+/// along −z) over a table of friction μ at z = 0; the nodes with z ≤ `zc` are the candidates.
+pub fn floating_on_table(mesh: &TetMesh, young: f64, mu: f64, zc: f64) -> Engine<3> {
+    let mat = Material::new(young, 0.3, 1000.0).unwrap();
+    let body = body_from_mesh(mesh, &mat, [0.0, 0.0, -9.8], |_| [false; 3], |x| x[2] <= zc);
     Engine::new(
         body.condense().unwrap(),
         vec![table(mu)],
