@@ -724,7 +724,7 @@ impl<const D: usize> Engine<D> {
         let nf = fi.len();
         // Below this size one LU of the whole system is as cheap.
         if nf < 48 || nf == n {
-            return self.dense_solve_info(a, b, lsq);
+            return self.dense_solve_info(ws, a, b, lsq);
         }
         let mut is_f = vec![false; n];
         for &j in &fi {
@@ -732,7 +732,9 @@ impl<const D: usize> Engine<D> {
         }
         let vi: Vec<usize> = (0..n).filter(|&j| !is_f[j]).collect();
         let nv = vi.len();
-        let cache = &mut ws.stick_factor;
+        // Taken out of the workspace while in use (the solves below borrow the workspace) and
+        // put back at the end.
+        let mut cache = ws.stick_factor.take();
         if cache.as_ref().map(|(d, _)| d != &fd).unwrap_or(true) {
             let minv = &self.body.minv;
             let mut l = Mat::<f64>::from_fn(nf, nf, |i, j| minv[(fd[i], fd[j])]);
@@ -749,10 +751,9 @@ impl<const D: usize> Engine<D> {
             )
             .is_ok();
             if !ok {
-                *cache = None;
-                return self.dense_solve_info(a, b, lsq);
+                return self.dense_solve_info(ws, a, b, lsq);
             }
-            *cache = Some((fd.clone(), l));
+            cache = Some((fd.clone(), l));
         }
         let l = &cache.as_ref().expect("factor").1;
         let lref = l.as_ref();
@@ -786,10 +787,11 @@ impl<const D: usize> Engine<D> {
         let s_mat = Mat::<f64>::from_fn(nv, nv, |i, j| sch[(i, j)]);
         let s_rhs: Vec<f64> = (0..nv).map(|i| sch[(i, nv)]).collect();
         let (zv, singular) = self
-            .dense_solve_info(&s_mat, &s_rhs, false)
+            .dense_solve_info(ws, &s_mat, &s_rhs, false)
             .unwrap_or((vec![], true));
         if singular {
-            return self.dense_solve_info(a, b, lsq);
+            ws.stick_factor = cache;
+            return self.dense_solve_info(ws, a, b, lsq);
         }
         // z_F = L⁻ᵀ (y − Y z_V).
         let mut zf = Mat::<f64>::from_fn(nf, 1, |i, _| yv[(i, nv)]);
@@ -810,6 +812,7 @@ impl<const D: usize> Engine<D> {
         for (k, &j) in vi.iter().enumerate() {
             x[j] = zv[k];
         }
+        ws.stick_factor = cache;
         finite_solution(x, false)
     }
 
@@ -864,11 +867,11 @@ impl<const D: usize> Engine<D> {
             self.solve_dirs(st, None, &mut geom, &dir_nodes, &omega_nodes, stage, ws)?;
         if last_step > 1e-6 {
             if self.settings.trace {
-                eprintln!(
+                ws.trace.push(format!(
                     "   rate problem: direction Newton failed (last step {last_step:e}; {} fresh, {} turning)",
                     dir_nodes.len(),
                     omega_nodes.len()
-                );
+                ));
             }
             // No rate solution with free directions for the fresh nodes. A fresh node about
             // to separate (its force rate pulling) has none: decide its mode on the rates with
@@ -1309,7 +1312,7 @@ impl<const D: usize> Engine<D> {
         let (r, jac, _, _) = eval(&g, &x, &theta);
         ws.solves += 1;
         let neg: Vec<f64> = r.iter().map(|v| -v).collect();
-        let step = self.dense_solve(&jac, &neg, false).ok()?;
+        let step = self.dense_solve(ws, &jac, &neg, false).ok()?;
         if !(step[n..].iter().fold(0.0f64, |m, v| m.max(v.abs())) <= 1e-8) {
             return None;
         }
@@ -1526,11 +1529,11 @@ impl<const D: usize> Engine<D> {
                     .iter()
                     .filter(|c| matches!(c.mode, Mode::Slip { .. }))
                     .count();
-                eprintln!(
+                ws.trace.push(format!(
                     "mode search t={:.6e}: active {na} slip {ns}, violations {}",
                     st.param,
                     viol.len(),
-                );
+                ));
                 for v in viol.iter().take(5) {
                     let kind = match v.2 {
                         Act::Activate(_) => "activate",
@@ -1539,7 +1542,10 @@ impl<const D: usize> Engine<D> {
                         Act::ToStick => "to stick",
                         Act::FlipDir => "flip slip direction",
                     };
-                    eprintln!("   node {} {kind} severity {:e}", self.body.nodes[v.1], v.0);
+                    ws.trace.push(format!(
+                        "   node {} {kind} severity {:e}",
+                        self.body.nodes[v.1], v.0
+                    ));
                 }
             }
             if viol.is_empty() {
@@ -1912,7 +1918,8 @@ impl<const D: usize> Engine<D> {
                 };
             if dstep > 1e-6 {
                 if self.settings.trace {
-                    eprintln!("   direction Newton: last step {dstep:e}");
+                    ws.trace
+                        .push(format!("   direction Newton: last step {dstep:e}"));
                 }
                 return None;
             }
@@ -1953,7 +1960,8 @@ impl<const D: usize> Engine<D> {
         }
         if !converged {
             if self.settings.trace {
-                eprintln!("   geometry iteration did not converge");
+                ws.trace
+                    .push("   geometry iteration did not converge".to_string());
             }
             return None;
         }
@@ -1998,10 +2006,10 @@ impl<const D: usize> Engine<D> {
             let t1 = s1.contacts[a].slip_dir;
             if w.dot(&t1) < 0.0 {
                 if self.settings.trace {
-                    eprintln!(
+                    ws.trace.push(format!(
                         "   slip against its direction at node {}",
                         self.body.nodes[a]
-                    );
+                    ));
                 }
                 return None;
             }
@@ -2010,11 +2018,11 @@ impl<const D: usize> Engine<D> {
                 st.contacts[a].force.norm() <= self.settings.force_tol * self.force_scale(st);
             if !fresh && angle(&t1, &t0) * friction_force(a) > self.settings.max_slip_turn * fmax {
                 if self.settings.trace {
-                    eprintln!(
+                    ws.trace.push(format!(
                         "   slip direction of node {} turns by {:e}",
                         self.body.nodes[a],
                         angle(&t1, &t0)
-                    );
+                    ));
                 }
                 return None;
             }
@@ -2189,14 +2197,18 @@ impl<const D: usize> Engine<D> {
         let mut accepted_events = 0usize;
         let start_rel = self.contact_positions(st);
         // An accepted increment: its events join the stage's.
-        let accept = |inc: increment::Increment<D>, events: &mut Vec<Event>, t: f64, h: f64| {
+        let accept = |inc: increment::Increment<D>,
+                      events: &mut Vec<Event>,
+                      ws: &mut Workspace,
+                      t: f64,
+                      h: f64| {
             if self.settings.trace {
-                eprintln!(
+                ws.trace.push(format!(
                     "increment t={t:.6e} h={h:.3e}: {} events, energy balance {:.2e}, snap {:.2e} J",
                     inc.events.len(),
                     self.invariants(&inc.state).energy,
                     inc.state.energy.snap_dissipation
-                );
+                ));
             }
             events.extend(inc.events);
             IncrementOutcome::Accepted(Box::new(inc.state))
@@ -2220,7 +2232,7 @@ impl<const D: usize> Engine<D> {
                 match self.increment(st, stage, h, ws) {
                     Ok(inc) => {
                         inc_h = (2.0 * h).min(0.05 * stage.length);
-                        return accept(inc, events, st.param, h);
+                        return accept(inc, events, ws, st.param, h);
                     }
                     Err(stall) => stalls.push((h, stall)),
                 }
@@ -2260,7 +2272,9 @@ impl<const D: usize> Engine<D> {
                         .all(|(_, s)| residual(s) <= residual(&stalls[i].1))
             });
             if self.settings.trace {
-                eprintln!("increments stalled (limit point: {limit}): {stalls:?}");
+                ws.trace.push(format!(
+                    "increments stalled (limit point: {limit}): {stalls:?}"
+                ));
             }
             if limit {
                 return IncrementOutcome::Limit;
@@ -2272,7 +2286,7 @@ impl<const D: usize> Engine<D> {
             let h_max = t_end - st.param;
             while h < 4.0 * h_max {
                 if let Ok(inc) = self.increment(st, stage, h.min(h_max), ws) {
-                    return accept(inc, events, st.param, h.min(h_max));
+                    return accept(inc, events, ws, st.param, h.min(h_max));
                 }
                 h *= 4.0;
             }
@@ -2350,10 +2364,10 @@ impl<const D: usize> Engine<D> {
                 .min(self.turn_step(st, &rates, stage));
             let accepted = self.locate(st, &rates, stage, h_full, &mut ws);
             if self.settings.trace {
-                eprintln!(
+                ws.trace.push(format!(
                     "step: predicted event {h_ev:.3e}, tried {h_full:.3e}, accepted {:?}",
                     accepted.as_ref().map(|s| s.param - st.param)
-                );
+                ));
             }
             match accepted {
                 Some(mut s1) => {
@@ -2401,10 +2415,10 @@ impl<const D: usize> Engine<D> {
                         let dt = s1.param - st.param;
                         if diff > 1e-7 * scale && dt > 1e-9 * stage.length {
                             if self.settings.trace {
-                                eprintln!(
+                                ws.trace.push(format!(
                                     "step halved: Simpson and trapezoid differ by {:.2e} of the energy scale over {dt:.3e}",
                                     diff / scale
-                                );
+                                ));
                             }
                             h_cap = 0.5 * dt;
                             continue;
@@ -2422,10 +2436,10 @@ impl<const D: usize> Engine<D> {
                         let ls = self.length_scale;
                         let runaway = s1.u.iter().any(|x| !(x.abs() <= 10.0 * ls));
                         if self.settings.trace {
-                            eprintln!(
+                            ws.trace.push(format!(
                                 "step rejected: equilibrium {:.2e}, resultant {:.2e}, runaway {runaway}",
                                 inv.equilibrium, inv.resultant
-                            );
+                            ));
                         }
                         if runaway {
                             let any_active = st.contacts.iter().any(|c| c.mode != Mode::Free);
@@ -2445,10 +2459,10 @@ impl<const D: usize> Engine<D> {
                     }
                     let dt = s1.param - st.param;
                     if self.settings.trace {
-                        eprintln!(
+                        ws.trace.push(format!(
                             "accepted t={:.9e} (curved {curved}): energy balance {:.2e}, snap {:.2e} J",
                             s1.param, inv.energy, s1.energy.snap_dissipation
-                        );
+                        ));
                     }
                     *st = s1;
                     segments += 1;
@@ -2496,6 +2510,7 @@ impl<const D: usize> Engine<D> {
             homotopy_failures: ws.homotopy_failures,
             increments,
             states,
+            trace: std::mem::take(&mut ws.trace),
         }
     }
 
@@ -2518,10 +2533,10 @@ impl<const D: usize> Engine<D> {
         };
         let (wv, a, kind, wval) = self.worst_violation(&p);
         if self.settings.trace && a != usize::MAX {
-            eprintln!(
+            ws.trace.push(format!(
                 "   stuck: worst violation {wv:e} (value {wval:e}) of {kind:?} at node {} mode {:?}, probe h = {h_try:e}",
                 self.body.nodes[a], st.contacts[a].mode
-            );
+            ));
         }
         if a == usize::MAX {
             return false;
@@ -2582,7 +2597,7 @@ impl<const D: usize> Engine<D> {
             };
             let Some(s1) = self.correct(st, rates, stage, h, guess, ws) else {
                 if self.settings.trace {
-                    eprintln!("   corrector failed at h = {h:.3e}");
+                    ws.trace.push(format!("   corrector failed at h = {h:.3e}"));
                 }
                 hi = h;
                 h = lo + 0.5 * (h - lo);

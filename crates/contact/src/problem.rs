@@ -205,6 +205,9 @@ pub struct StageSummary {
     pub increments: usize,
     /// Worst invariants over the stage.
     pub worst: Invariants,
+    /// The engine's trace of the stage ([`crate::StageResult::trace`]; with `Settings::trace`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub trace: Vec<String>,
 }
 
 /// The result of running a problem.
@@ -341,6 +344,7 @@ impl<const D: usize> ContactProblem<D> {
                     solves: r.solves,
                     increments: r.increments,
                     worst: r.worst,
+                    trace: r.trace,
                 });
                 events.extend(r.events);
                 history.extend(r.states);

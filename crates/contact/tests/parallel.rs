@@ -76,3 +76,26 @@ fn stages_from_one_engine_run_in_parallel_with_their_own_counts() {
         same(&serial[i % cases.len()], p, &format!("case {i}"));
     }
 }
+
+/// `Settings::trace` collects the engine's trace in the stage result (the library prints
+/// nothing) and changes nothing else.
+#[test]
+fn the_trace_is_collected_in_the_stage_result() {
+    let plain = flat_block(0.4);
+    let mut traced = flat_block(0.4);
+    traced.settings.trace = true;
+    let (mut s0, mut s1) = (plain.initial_state(), traced.initial_state());
+    plain.reset_energy(&mut s0);
+    traced.reset_energy(&mut s1);
+    let r0 = plain.run_stage(&mut s0, &Stage::load(1.0));
+    let r1 = traced.run_stage(&mut s1, &Stage::load(1.0));
+    assert!(r0.trace.is_empty());
+    assert!(
+        r1.trace.iter().any(|l| l.starts_with("mode search"))
+            && r1.trace.iter().any(|l| l.starts_with("accepted t=")),
+        "{:?}",
+        r1.trace
+    );
+    assert_eq!((r0.status, r0.events.len()), (r1.status, r1.events.len()));
+    assert_eq!(s0.u, s1.u);
+}

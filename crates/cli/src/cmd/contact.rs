@@ -276,6 +276,19 @@ fn indent(a: IndentArgs, ctx: &Ctx) -> anyhow::Result<ExitCode> {
     )
 }
 
+/// The engine's trace of each stage (`--trace`), to stderr.
+fn print_trace(stages: &[softgrasp::contact::problem::StageSummary]) {
+    for (i, s) in stages.iter().enumerate() {
+        if s.trace.is_empty() {
+            continue;
+        }
+        eprintln!("--- stage {i}: {:?}", s.status);
+        for line in &s.trace {
+            eprintln!("{line}");
+        }
+    }
+}
+
 fn replay(a: ReplayArgs, ctx: &Ctx) -> anyhow::Result<ExitCode> {
     let mut prob = AnyProblem::read(&a.problem).context("reading the contact problem")?;
     if a.trace {
@@ -289,6 +302,7 @@ fn replay(a: ReplayArgs, ctx: &Ctx) -> anyhow::Result<ExitCode> {
         AnyProblem::D3(p) => {
             let res = p.run().context("contact run")?;
             let secs = t.elapsed().as_secs_f64();
+            print_trace(&res.stages);
             finish(
                 &p,
                 &res,
@@ -304,6 +318,7 @@ fn replay(a: ReplayArgs, ctx: &Ctx) -> anyhow::Result<ExitCode> {
         AnyProblem::D2(p) => {
             let res = p.run().context("contact run")?;
             let secs = t.elapsed().as_secs_f64();
+            print_trace(&res.stages);
             if a.out.is_some() {
                 bail!("--out is only available for 3D tet problems");
             }

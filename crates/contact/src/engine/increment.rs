@@ -138,6 +138,7 @@ impl<const D: usize> Engine<D> {
             homotopy_failures: 0,
             increments: done,
             states,
+            trace: std::mem::take(&mut ws.trace),
         }
     }
 
@@ -336,7 +337,9 @@ impl<const D: usize> Engine<D> {
                 && inv.penetration <= 1e-9)
             {
                 if self.settings.trace {
-                    eprintln!("   increment h = {h:e}: end state off the invariants {inv:?}");
+                    ws.trace.push(format!(
+                        "   increment h = {h:e}: end state off the invariants {inv:?}"
+                    ));
                 }
                 return Err(Stall::Diverged);
             }
@@ -349,10 +352,10 @@ impl<const D: usize> Engine<D> {
             let e0 = self.invariants(s0).energy;
             if inv.energy > 1e-7 && inv.energy > e0 + 1e-8 {
                 if self.settings.trace {
-                    eprintln!(
+                    ws.trace.push(format!(
                         "   increment h = {h:e}: energy defect {defect:e} J takes the balance from {e0:.2e} to {:.2e}",
                         inv.energy
-                    );
+                    ));
                 }
                 return Err(Stall::Diverged);
             }
@@ -679,7 +682,7 @@ impl<const D: usize> Engine<D> {
                 }
                 ws.solves += 1;
                 let rhs: Vec<f64> = evf.phi.iter().map(|v| -v).collect();
-                let Ok((dz, _)) = self.dense_solve_info(&jacobian(&evf), &rhs, true) else {
+                let Ok((dz, _)) = self.dense_solve_info(ws, &jacobian(&evf), &rhs, true) else {
                     break;
                 };
                 let trial: Vec<f64> = zf.iter().zip(&dz).map(|(a, b)| a + b).collect();
@@ -712,9 +715,9 @@ impl<const D: usize> Engine<D> {
                     let res_c = ev.phi[..na].iter().fold(0.0f64, |m, v| m.max(v.abs()));
                     let res_e = ev.phi[na..].iter().fold(0.0f64, |m, v| m.max(v.abs()));
                     let br: Vec<u8> = ev.blocks.iter().map(|b| b.2 as u8).collect();
-                    eprintln!(
+                    ws.trace.push(format!(
                         "      it {it}: contact {res_c:e} equilibrium {res_e:e} branches {br:?}"
-                    );
+                    ));
                 }
                 if !res.is_finite() {
                     return Err(Stall::Diverged);
@@ -740,7 +743,7 @@ impl<const D: usize> Engine<D> {
                 let jac = jacobian(&ev);
                 ws.solves += 1;
                 let rhs: Vec<f64> = ev.phi.iter().map(|v| -v).collect();
-                let Ok((dz, singular)) = self.dense_solve_info(&jac, &rhs, true) else {
+                let Ok((dz, singular)) = self.dense_solve_info(ws, &jac, &rhs, true) else {
                     return Err(Stall::Diverged);
                 };
                 last_singular = singular;
@@ -791,9 +794,9 @@ impl<const D: usize> Engine<D> {
                                 })
                                 .unwrap_or(0.0);
                             if self.settings.trace {
-                                eprintln!(
+                                ws.trace.push(format!(
                                     "   increment Newton: line search failed (residual {res:e}, tol {tol:e}, {np} nodes, σ_min/σ_max {cond:e})"
-                                );
+                                ));
                             }
                             let res_c = ev.phi[..na].iter().fold(0.0f64, |m, v| m.max(v.abs()));
                             let res_e = ev.phi[na..].iter().fold(0.0f64, |m, v| m.max(v.abs()));
@@ -810,10 +813,10 @@ impl<const D: usize> Engine<D> {
             if self.settings.trace {
                 let res_c = ev.phi[..na].iter().fold(0.0f64, |m, v| m.max(v.abs()));
                 let res_e = ev.phi[na..].iter().fold(0.0f64, |m, v| m.max(v.abs()));
-                eprintln!(
+                ws.trace.push(format!(
                     "   increment Newton: no convergence (contact residual {res_c:e}, equilibrium {res_e:e}, {np} nodes, to t = {:e})",
                     target.param
-                );
+                ));
             }
             let res = ev.phi.iter().fold(0.0f64, |m, v| m.max(v.abs()));
             let res_c = ev.phi[..na].iter().fold(0.0f64, |m, v| m.max(v.abs()));

@@ -2,7 +2,7 @@
 //! its pivot ratio, the finiteness check of a solution, and Anderson mixing.
 use faer::Mat;
 
-use super::{Engine, SolveFail};
+use super::{Engine, SolveFail, Workspace};
 
 /// A dense solution with the flag of a singular system, refused when not finite.
 pub(super) fn finite_solution(x: Vec<f64>, singular: bool) -> Result<(Vec<f64>, bool), SolveFail> {
@@ -111,16 +111,18 @@ impl<const D: usize> Engine<D> {
     /// least-squares solution, accepted only when consistent, or always with `lsq`).
     pub(super) fn dense_solve(
         &self,
+        ws: &mut Workspace,
         a_mat: &Mat<f64>,
         b: &[f64],
         lsq: bool,
     ) -> Result<Vec<f64>, SolveFail> {
-        self.dense_solve_info(a_mat, b, lsq).map(|(x, _)| x)
+        self.dense_solve_info(ws, a_mat, b, lsq).map(|(x, _)| x)
     }
 
     /// [`Self::dense_solve`], also saying whether `A` was treated as singular.
     pub(super) fn dense_solve_info(
         &self,
+        ws: &mut Workspace,
         a_mat: &Mat<f64>,
         b: &[f64],
         lsq: bool,
@@ -150,7 +152,9 @@ impl<const D: usize> Engine<D> {
             Mat::<f64>::from_fn(n, 1, |i, _| ys[i] * scale[i])
         } else {
             if self.settings.trace {
-                eprintln!("   dense solve: singular ({n} rows, pivot ratio {ratio:e}), SVD");
+                ws.trace.push(format!(
+                    "   dense solve: singular ({n} rows, pivot ratio {ratio:e}), SVD"
+                ));
             }
             let svd = a_mat.thin_svd().map_err(|_| SolveFail::Inconsistent)?;
             let x = svd.pseudoinverse() * &bm;

@@ -320,6 +320,10 @@ pub struct StageResult<const D: usize> {
     pub increments: usize,
     /// States after segments with events (when `Settings::record_states`).
     pub states: Vec<State<D>>,
+    /// The engine's step-by-step trace of the stage (steps, mode searches, corrector and
+    /// increment failures), with `Settings::trace`; empty otherwise.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub trace: Vec<String>,
 }
 
 /// The active contacts of a state, as mesh node ids (the grasp layer reads the thesis's sets
@@ -360,4 +364,6 @@ pub(crate) struct Workspace {
     /// Cholesky factor of `M` on the stick dofs of the last partitioned solve (dofs, L),
     /// reused while the stick set stays the same.
     pub(crate) stick_factor: Option<(Vec<usize>, faer::Mat<f64>)>,
+    /// Trace lines of the stage so far (with `Settings::trace`).
+    pub(crate) trace: Vec<String>,
 }
