@@ -2390,40 +2390,7 @@ impl<const D: usize> Engine<D> {
                     } else {
                         None
                     };
-                    // Energy quadrature control: where the path is curved, Simpson's rule
-                    // through the mid-step state is checked against the trapezoid rule; a
-                    // difference above 1e-7 of the run's energy scale means the step does not
-                    // resolve the path's curvature (seen: a fingertip's first slipping segment
-                    // put 3.5e-6 into the balance of an orange squeeze), so it is halved.
-                    let trapezoid = sm.as_ref().map(|_| {
-                        let mut t = s1.clone();
-                        self.accumulate(st, None, &mut t);
-                        t.energy
-                    });
                     self.accumulate(st, sm.as_ref(), &mut s1);
-                    if let Some(et) = trapezoid {
-                        let work = |e: &Energy| {
-                            e.obstacle_work.iter().sum::<f64>() + e.load_work + e.extra_work
-                        };
-                        let e = &s1.energy;
-                        let scale = work(e)
-                            .abs()
-                            .max(e.load_work.abs())
-                            .max(e.obstacle_work.iter().fold(0.0f64, |m, x| m.max(x.abs())))
-                            .max(1e-10 * self.force_scale(&s1) * self.length_scale);
-                        let diff = ((work(e) - e.dissipation) - (work(&et) - et.dissipation)).abs();
-                        let dt = s1.param - st.param;
-                        if diff > 1e-7 * scale && dt > 1e-9 * stage.length {
-                            if self.settings.trace {
-                                ws.trace.push(format!(
-                                    "step halved: Simpson and trapezoid differ by {:.2e} of the energy scale over {dt:.3e}",
-                                    diff / scale
-                                ));
-                            }
-                            h_cap = 0.5 * dt;
-                            continue;
-                        }
-                    }
                     h_cap *= 4.0;
                     // A step whose end breaks equilibrium is no state (seen: a floating ellipse
                     // turning out of round fingers, its rigid amplitude blown up by a nearly
@@ -2432,6 +2399,25 @@ impl<const D: usize> Engine<D> {
                     // numerical failure, handed to the finite increments; the stage ends at
                     // the last good state when they fail too.
                     let inv = self.invariants(&s1);
+                    // Energy quadrature control: a step that adds more than 1e-7 to the
+                    // energy-balance error (a tenth of the SPEC bound for a whole run) does not
+                    // resolve the path's curvature for Simpson's rule and is halved (seen: a
+                    // fingertip's first slipping segment put 3.5e-6 into the balance of an
+                    // orange squeeze); the next steps may grow ×4 each.
+                    let dt = s1.param - st.param;
+                    if inv.energy > 1e-7 && dt > 1e-9 * stage.length {
+                        let e0 = self.invariants(st).energy;
+                        if inv.energy > e0 + 1e-8 {
+                            if self.settings.trace {
+                                ws.trace.push(format!(
+                                    "step halved: it takes the energy balance from {e0:.2e} to {:.2e} over {dt:.3e}",
+                                    inv.energy
+                                ));
+                            }
+                            h_cap = 0.5 * dt;
+                            continue;
+                        }
+                    }
                     if !(inv.equilibrium <= 1e-9 && inv.resultant <= 1e-9) {
                         let ls = self.length_scale;
                         let runaway = s1.u.iter().any(|x| !(x.abs() <= 10.0 * ls));
@@ -2457,7 +2443,6 @@ impl<const D: usize> Engine<D> {
                         pending = Some(Some(Status::CorrectorFailed { param: st.param }));
                         continue;
                     }
-                    let dt = s1.param - st.param;
                     if self.settings.trace {
                         ws.trace.push(format!(
                             "accepted t={:.9e} (curved {curved}): energy balance {:.2e}, snap {:.2e} J",
