@@ -182,7 +182,7 @@ fn incremental_drag_agrees_with_the_event_path() {
     }
 }
 
-/// Replays a dumped stage that broke down before the increments (committed fixture).
+/// Replays a dumped problem of a stage that broke down once (committed fixture).
 fn replay(name: &str) -> softgrasp_contact::RunResult<3> {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("tests/fixtures")
@@ -205,6 +205,24 @@ fn football_squeeze_breakdown_now_completes() {
     assert_eq!(last.status, Status::Completed, "{:?}", r.stages);
     assert!(last.increments >= 1, "the increment is what carries it");
     assert_invariants(&r.worst, "football squeeze");
+}
+
+/// Regression (pickup sweep, tomato at a 5.58 mm edge, μ = 1, R = 10 mm: the lift test after
+/// the first squeeze step, two nodes per fingertip): the transfer of the table's reaction onto
+/// the fingers has no quasi-static continuation at t = 1.43508 — every increment stalls with a
+/// residual ∝ its length from 1e-3 down to 1e-6 of the stage, then at a round-off floor — and
+/// ended in `CorrectorFailed` because only the last three (shortest) stalls were read. It is a
+/// limit point: the stage ends `Unsupported` (the grip cannot hold the body) at the last good
+/// state, within the invariants.
+#[test]
+fn tomato_lift_test_limit_point_is_unsupported() {
+    let r = replay("tomato_lift_test_limit_point.json");
+    let last = r.stages.last().unwrap();
+    let Status::Unsupported { param, .. } = last.status else {
+        panic!("{:?}", last.status);
+    };
+    assert!((param - 1.4350751719310744).abs() < 1e-9, "at {param}");
+    assert_invariants(&r.worst, "tomato lift test");
 }
 
 /// Same physics, more candidates: the block's feet alone, or the feet plus every node of its

@@ -192,7 +192,8 @@ pub struct Stage<const D: usize> {
     pub load_rate: f64,
     /// dβ/dt: rate of the factor on the extra load.
     pub extra_rate: f64,
-    /// Stop as soon as every active contact on this finger slips (gross slip of a finger).
+    /// Stop as soon as every active contact on an obstacle of one of these groups slips
+    /// ([`crate::Obstacle::group`]; e.g. the gross slip of a finger).
     pub stop_on_gross_slip: Vec<usize>,
     /// Stop (`Stopped`) as soon as a contact active at the stage's start has moved farther
     /// than this (m) relative to its obstacle: the body slips in the grip (checked after every
