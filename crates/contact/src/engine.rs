@@ -2405,18 +2405,18 @@ impl<const D: usize> Engine<D> {
                     // fingertip's first slipping segment put 3.5e-6 into the balance of an
                     // orange squeeze); the next steps may grow ×4 each.
                     let dt = s1.param - st.param;
-                    if inv.energy > 1e-7 && dt > 1e-9 * stage.length {
-                        let e0 = self.invariants(st).energy;
-                        if inv.energy > e0 + 1e-8 {
-                            if self.settings.trace {
-                                ws.trace.push(format!(
-                                    "step halved: it takes the energy balance from {e0:.2e} to {:.2e} over {dt:.3e}",
-                                    inv.energy
-                                ));
-                            }
-                            h_cap = 0.5 * dt;
-                            continue;
+                    let grows = (dt > 1e-9 * stage.length)
+                        .then(|| self.energy_error_grows(st, inv.energy))
+                        .flatten();
+                    if let Some(e0) = grows {
+                        if self.settings.trace {
+                            ws.trace.push(format!(
+                                "step halved: it takes the energy balance from {e0:.2e} to {:.2e} over {dt:.3e}",
+                                inv.energy
+                            ));
                         }
+                        h_cap = 0.5 * dt;
+                        continue;
                     }
                     if !(inv.equilibrium <= 1e-9 && inv.resultant <= 1e-9) {
                         let ls = self.length_scale;

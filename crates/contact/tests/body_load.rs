@@ -99,12 +99,7 @@ fn a_sideways_body_pull_is_carried_by_the_table_until_it_slides() {
         Status::Completed
     );
     // Per unit β: 0.3 of each node's weight along +x (a body force, not a nodal pull).
-    let pull: Vec<f64> = eng
-        .body
-        .load
-        .chunks(3)
-        .flat_map(|f| [0.3 * f[2].abs(), 0.0, 0.0])
-        .collect();
+    let pull = weight_pull(&eng, 0.3, 0.0);
     eng.set_body_load(&mut st, &pull).unwrap();
     let r = eng.run_stage(&mut st, &Stage::extra(1.0));
     assert_eq!(r.status, Status::Completed, "{:?}", r.status);
@@ -167,12 +162,7 @@ fn a_block_pulled_past_mu_w_reaches_the_limit_point_within_spec() {
     let r = eng.run_stage(&mut st, &Stage::load(1.0));
     assert_eq!(r.status, Status::Completed, "{:?}", r.status);
     let frac = 0.3;
-    let pull: Vec<f64> = eng
-        .body
-        .load
-        .chunks(3)
-        .flat_map(|f| [frac * f[2].abs(), 0.0, 0.0])
-        .collect();
+    let pull = weight_pull(&eng, frac, 0.0);
     eng.set_body_load(&mut st, &pull).unwrap();
     let r = eng.run_stage(&mut st, &Stage::extra(2.0));
     assert!(

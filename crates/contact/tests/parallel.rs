@@ -9,13 +9,8 @@ use softgrasp_contact::{Engine, Stage, StageResult, State, Status};
 
 /// A sideways pull of `frac` of each node's weight per unit β, ramped to β = `length`.
 fn pull_stage(eng: &Engine<3>, st: &mut State<3>, frac: f64, length: f64) -> Stage<3> {
-    let pull: Vec<f64> = eng
-        .body
-        .load
-        .chunks(3)
-        .flat_map(|f| [frac * f[2].abs(), 0.25 * frac * f[2].abs(), 0.0])
-        .collect();
-    eng.set_body_load(st, &pull).unwrap();
+    eng.set_body_load(st, &weight_pull(eng, frac, 0.25 * frac))
+        .unwrap();
     Stage::extra(length)
 }
 

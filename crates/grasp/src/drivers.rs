@@ -122,14 +122,9 @@ impl<const D: usize> Run<D> {
         })
     }
 
-    /// The thesis's contact sets of a state of this run.
-    pub fn contact_sets_of(&self, st: &State<D>) -> ContactSets {
-        ContactSets::new(self.eng.active_sets(st), &self.roles)
-    }
-
     /// The thesis's contact sets of the current state.
     pub fn contact_sets(&self) -> ContactSets {
-        self.contact_sets_of(&self.st)
+        ContactSets::new(self.eng.active_sets(&self.st), &self.roles)
     }
 
     /// Applies and records one step; a stage's events and invariants are accumulated.

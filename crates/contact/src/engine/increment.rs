@@ -349,8 +349,7 @@ impl<const D: usize> Engine<D> {
             // bound, 1e-6, for the whole run) is retried shorter. Seen: an increment with two
             // mode changes inside it on a slipping fingertip, −1.3e-7 J, took a squeeze's
             // balance from 1e-9 to 4.6e-6.
-            let e0 = self.invariants(s0).energy;
-            if inv.energy > 1e-7 && inv.energy > e0 + 1e-8 {
+            if let Some(e0) = self.energy_error_grows(s0, inv.energy) {
                 if self.settings.trace {
                     ws.trace.push(format!(
                         "   increment h = {h:e}: energy defect {defect:e} J takes the balance from {e0:.2e} to {:.2e}",

@@ -110,6 +110,18 @@ impl<const D: usize> Engine<D> {
         }
     }
 
+    /// The energy control of a step or increment from `s0` whose end state has the relative
+    /// energy-balance error `e1`: `Some(error at s0)` when it adds more than 1e-7 to it (a
+    /// tenth of the SPEC bound of 1e-6 for a whole run), so the step is to be taken shorter;
+    /// the start's invariants are computed only when `e1` is that large.
+    pub(super) fn energy_error_grows(&self, s0: &State<D>, e1: f64) -> Option<f64> {
+        if !(e1 > 1e-7) {
+            return None;
+        }
+        let e0 = self.invariants(s0).energy;
+        (e1 > e0 + 1e-8).then_some(e0)
+    }
+
     /// Full-model equilibrium residual `‖K u − λ f − R − β e‖∞` on the free dofs relative to
     /// the force scale (recovers all interior displacements; one sparse solve).
     pub fn full_residual(&self, st: &State<D>) -> f64 {

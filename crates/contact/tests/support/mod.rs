@@ -111,3 +111,13 @@ pub fn floating_on_table(mesh: &TetMesh, young: f64, mu: f64, zc: f64) -> Engine
     )
     .unwrap()
 }
+
+/// A sideways body force per unit β: `(fx, fy)` times each node's weight (gravity along −z),
+/// distributed as the weight is (a body force, not a nodal pull).
+pub fn weight_pull(eng: &Engine<3>, fx: f64, fy: f64) -> Vec<f64> {
+    eng.body
+        .load
+        .chunks(3)
+        .flat_map(|f| [fx * f[2].abs(), fy * f[2].abs(), 0.0])
+        .collect()
+}
