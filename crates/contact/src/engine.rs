@@ -41,10 +41,12 @@ use crate::ContactError;
 mod increment;
 mod invariants;
 mod linalg;
+mod motion;
 mod settings;
 mod state;
 
 use linalg::{anderson_mix, finite_solution};
+pub use motion::RigidMotion;
 pub use settings::Settings;
 pub use state::*;
 
@@ -1326,6 +1328,21 @@ impl<const D: usize> Engine<D> {
         Some((g, x, theta))
     }
 
+    /// `Unsupported` at `st`, with the rigid motion named; `would` defaults to `Slide` while
+    /// any contact is active, else `Fall`.
+    fn unsupported(&self, st: &State<D>, stage: &Stage<D>, would: Option<Would>) -> Status {
+        let any_active = st.contacts.iter().any(|c| c.mode != Mode::Free);
+        Status::Unsupported {
+            would: would.unwrap_or(if any_active {
+                Would::Slide
+            } else {
+                Would::Fall
+            }),
+            param: st.param,
+            motion: self.free_motion(st, stage),
+        }
+    }
+
     fn vel(&self, stage: &Stage<D>, k: usize) -> SVector<f64, D> {
         stage
             .velocity
@@ -1406,15 +1423,7 @@ impl<const D: usize> Engine<D> {
                     if changed {
                         continue;
                     }
-                    let any_active = st.contacts.iter().any(|c| c.mode != Mode::Free);
-                    return Err(Status::Unsupported {
-                        would: if any_active {
-                            Would::Slide
-                        } else {
-                            Would::Fall
-                        },
-                        param: st.param,
-                    });
+                    return Err(self.unsupported(st, stage, None));
                 }
             };
             // Rate scales.
@@ -2316,10 +2325,7 @@ impl<const D: usize> Engine<D> {
                         }
                     }
                     IncrementOutcome::Limit => {
-                        break Status::Unsupported {
-                            would: Would::Slide,
-                            param: st.param,
-                        }
+                        break self.unsupported(st, stage, Some(Would::Slide))
                     }
                     IncrementOutcome::Failed => {
                         if let Some(s) = on_fail {
@@ -2428,15 +2434,7 @@ impl<const D: usize> Engine<D> {
                             ));
                         }
                         if runaway {
-                            let any_active = st.contacts.iter().any(|c| c.mode != Mode::Free);
-                            break Status::Unsupported {
-                                would: if any_active {
-                                    Would::Slide
-                                } else {
-                                    Would::Fall
-                                },
-                                param: st.param,
-                            };
+                            break self.unsupported(st, stage, None);
                         }
                         // Not a runaway: an increment with every mode unknown tries instead;
                         // if it fails too, the stage ends with the breakdown.

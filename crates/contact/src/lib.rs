@@ -32,8 +32,8 @@ pub mod problem;
 
 pub use condense::{Condensed, ElasticBody};
 pub use engine::{
-    ActiveSets, Energy, Engine, Event, EventKind, Invariants, Mode, NodeContact, Settings, Stage,
-    StageResult, State, Status, Would,
+    ActiveSets, Energy, Engine, Event, EventKind, Invariants, Mode, NodeContact, RigidMotion,
+    Settings, Stage, StageResult, State, Status, Would,
 };
 /// Re-export: the vector types of the public API.
 pub use nalgebra;

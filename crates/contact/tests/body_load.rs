@@ -149,7 +149,8 @@ fn a_body_load_is_checked() {
 
 /// A flat block pulled sideways along x by a body force past μ W: every base node slips at
 /// 0.97 of the limit, and the path reaches the limit point at a pull of exactly μ W, where the
-/// slip per unit load diverges. The stage ends there as `Unsupported` (the block slides away)
+/// slip per unit load diverges. The stage ends there as `Unsupported` (the block slides away,
+/// the motion named a translation along the pull)
 /// with every state on the path within the SPEC §7 bounds. (Regression: steps were accepted at
 /// an equilibrium error of 1e-6, so the states crowding the limit point carried a resultant
 /// error of 3e-8 and an energy-balance error of 2e-4 into the stage's worst invariants.)
@@ -165,12 +166,20 @@ fn a_block_pulled_past_mu_w_reaches_the_limit_point_within_spec() {
     let pull = weight_pull(&eng, frac, 0.0);
     eng.set_body_load(&mut st, &pull).unwrap();
     let r = eng.run_stage(&mut st, &Stage::extra(2.0));
-    assert!(
-        matches!(r.status, Status::Unsupported { .. }),
-        "{:?}",
-        r.status
-    );
+    let Status::Unsupported {
+        motion: Some(m), ..
+    } = r.status
+    else {
+        panic!("{:?}", r.status)
+    };
     assert_invariants(&r.worst, "pull to the limit point");
+    // every base node slips: the free motions are the table's plane ones (x, y, turn about z),
+    // and the pull along x drives a translation along +x
+    assert_eq!(m.free, 3, "{m:?}");
+    assert_eq!(m.rotation, [0.0; 3], "{m:?}");
+    let t = m.translation;
+    let nt = (t[0] * t[0] + t[1] * t[1] + t[2] * t[2]).sqrt();
+    assert!(t[0] / nt > 1.0 - 1e-9, "{m:?}");
     let beta = st.extra_factor;
     assert!(
         (beta * frac - mu).abs() < 1e-5,

@@ -213,14 +213,17 @@ fn football_squeeze_breakdown_now_completes() {
 /// residual ∝ its length from 1e-3 down to 1e-6 of the stage, then at a round-off floor — and
 /// ended in `CorrectorFailed` because only the last three (shortest) stalls were read. It is a
 /// limit point: the stage ends `Unsupported` (the grip cannot hold the body) at the last good
-/// state, within the invariants.
+/// state, within the invariants, with no rigid motion named.
 #[test]
 fn tomato_lift_test_limit_point_is_unsupported() {
     let r = replay("tomato_lift_test_limit_point.json");
     let last = r.stages.last().unwrap();
-    let Status::Unsupported { param, .. } = last.status else {
+    let Status::Unsupported { param, motion, .. } = last.status else {
         panic!("{:?}", last.status);
     };
+    // Finger nodes still stick at the limit: no rigid motion is free with these modes, so
+    // none is named (the loss of equilibrium goes through the body's deformation).
+    assert_eq!(motion, None);
     assert!((param - 1.4350751719310744).abs() < 1e-9, "at {param}");
     assert_invariants(&r.worst, "tomato lift test");
 }

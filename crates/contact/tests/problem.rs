@@ -142,17 +142,18 @@ fn planar_block_on_an_inclined_line() {
     assert_invariants(&r.worst, "2d incline");
     assert!((r.obstacle_forces[0] + w).norm() < 1e-9 * w.norm());
     let (r, _) = run(mu.atan() + 0.1);
-    assert!(
-        matches!(
-            r.stages[0].status,
-            Status::Unsupported {
-                would: softgrasp_contact::Would::Slide,
-                ..
-            }
-        ),
-        "{:?}",
-        r.stages[0].status
-    );
+    let Status::Unsupported {
+        would: softgrasp_contact::Would::Slide,
+        motion: Some(m),
+        ..
+    } = r.stages[0].status
+    else {
+        panic!("{:?}", r.stages[0].status)
+    };
+    // 2D: the free motion on the sliding line is the translation along it, down the slope (+x)
+    assert_eq!(m.free, 1, "{m:?}");
+    assert!(m.translation[0] > 0.0 && m.translation[1].abs() < 1e-12 * m.translation[0]);
+    assert_eq!((m.translation[2], m.rotation), (0.0, [0.0; 3]), "{m:?}");
 }
 
 /// Σ of the reference load over all nodes (the weight vector per unit λ), N.

@@ -178,16 +178,18 @@ fn body_on_tilted_plane_sticks_below_atan_mu_and_slides_beyond() {
         assert!((f[d] + w[d]).abs() <= 1e-9 * w[2].abs(), "axis {d}");
     }
     let (s_slide, _, _, _) = block_on_incline(theta_c + 0.05, mu);
-    assert!(
-        matches!(
-            s_slide,
-            Status::Unsupported {
-                would: softgrasp_contact::Would::Slide,
-                ..
-            }
-        ),
-        "{s_slide:?}"
-    );
+    let Status::Unsupported {
+        would: softgrasp_contact::Would::Slide,
+        motion: Some(m),
+        ..
+    } = s_slide
+    else {
+        panic!("{s_slide:?}")
+    };
+    // The named motion: down the slope (gravity is tilted toward +x), no turn.
+    let t = m.translation;
+    let nt = (t[0] * t[0] + t[1] * t[1] + t[2] * t[2]).sqrt();
+    assert!(t[0] / nt > 1.0 - 1e-6 && m.rotation == [0.0; 3], "{m:?}");
 }
 
 struct HertzRun {

@@ -12,7 +12,8 @@ use nalgebra::SVector;
 use serde::{Deserialize, Serialize};
 use softgrasp_contact::problem::{apply_step, ContactProblem, Step};
 use softgrasp_contact::{
-    ContactError, Engine, Event, Invariants, Mode, Stage, StageResult, State, Status, Would,
+    ContactError, Engine, Event, Invariants, Mode, RigidMotion, Stage, StageResult, State, Status,
+    Would,
 };
 
 /// What an obstacle of a grasp is for: the thesis's contact sets are built from this.
@@ -239,6 +240,10 @@ pub enum LiftOutcome {
     CannotHold {
         /// What the body would do.
         would: Would,
+        /// The rigid motion it would make ([`RigidMotion`]; `None` where no rigid motion is
+        /// free: the loss of equilibrium involves the body's deformation).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        motion: Option<RigidMotion>,
     },
     /// The engine broke down (a numerical failure, not a physical outcome).
     Breakdown {
@@ -376,7 +381,7 @@ fn classify<const D: usize>(
                 .unwrap_or_else(|| closest_to_cone(eng, st, groups));
             LiftOutcome::GrossSlip { finger }
         }
-        Status::Unsupported { would, .. } => LiftOutcome::CannotHold { would },
+        Status::Unsupported { would, motion, .. } => LiftOutcome::CannotHold { would, motion },
         s => LiftOutcome::Breakdown { status: s },
     }
 }

@@ -37,7 +37,9 @@ use nalgebra::Vector3;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use softgrasp_contact::problem::{BodySpec as ContactBody, ContactProblem, Step};
-use softgrasp_contact::{Event, EventKind, Invariants, Mode, Obstacle, Shape, Status, Would};
+use softgrasp_contact::{
+    Event, EventKind, Invariants, Mode, Obstacle, RigidMotion, Shape, Status, Would,
+};
 use softgrasp_fem::Material;
 use softgrasp_mesh::TetMesh;
 use std::ops::ControlFlow;
@@ -713,6 +715,10 @@ pub enum FailReason {
         stage: String,
         /// What it would do.
         would: Would,
+        /// The rigid motion it would make (`None`: none is free, the body's deformation is
+        /// part of it).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        motion: Option<RigidMotion>,
     },
     /// The fingers did not bring the object off the table: they slid on it or it turned in
     /// the grip (gross slip, or still touching the table at the end of the lift).
@@ -1603,9 +1609,10 @@ fn grasp_margins(
 
 fn stage_failure(stage: &str, status: Status) -> FailReason {
     match status {
-        Status::Unsupported { would, .. } => FailReason::Unsupported {
+        Status::Unsupported { would, motion, .. } => FailReason::Unsupported {
             stage: stage.into(),
             would,
+            motion,
         },
         s => FailReason::SolverBreakdown {
             stage: stage.into(),

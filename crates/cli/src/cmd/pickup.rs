@@ -306,8 +306,8 @@ fn summarize(res: &PickupResult, setup: &PickupSetup, ctx: &Ctx) {
                 softgrasp::grasp::drivers::LiftOutcome::GrossSlip { finger } => {
                     format!("gross slip of finger {}", finger + 1)
                 }
-                softgrasp::grasp::drivers::LiftOutcome::CannotHold { would } => {
-                    format!("cannot hold ({would:?})")
+                softgrasp::grasp::drivers::LiftOutcome::CannotHold { would, motion } => {
+                    format!("cannot hold (would {})", would_text(*would, motion))
                 }
                 softgrasp::grasp::drivers::LiftOutcome::Slid { slip } => {
                     format!("slid {:.2} mm", 1e3 * slip)
@@ -350,7 +350,9 @@ fn summarize(res: &PickupResult, setup: &PickupSetup, ctx: &Ctx) {
                 (GrossSlip { finger }, Some(v)) => {
                     format!("{} {v} (finger {} slips)", t.load, finger + 1)
                 }
-                (CannotHold { would }, Some(v)) => format!("{} {v} (would {would:?})", t.load),
+                (CannotHold { would, motion }, Some(v)) => {
+                    format!("{} {v} (would {})", t.load, would_text(*would, motion))
+                }
                 (Slid { slip }, Some(v)) => {
                     format!("{} {v} (slid {:.2} mm in the grip)", t.load, 1e3 * slip)
                 }
@@ -381,6 +383,21 @@ fn summarize(res: &PickupResult, setup: &PickupSetup, ctx: &Ctx) {
     ));
 }
 
+/// "slide: translation along (…)", "fall", … : what an unsupported body would do.
+fn would_text(
+    would: softgrasp::contact::Would,
+    motion: &Option<softgrasp::contact::RigidMotion>,
+) -> String {
+    let what = match would {
+        softgrasp::contact::Would::Slide => "slide",
+        softgrasp::contact::Would::Fall => "fall",
+    };
+    match motion {
+        Some(m) => format!("{what}: {}", m.describe()),
+        None => what.to_string(),
+    }
+}
+
 fn describe(r: &pickup::FailReason) -> String {
     use pickup::FailReason::*;
     match r {
@@ -389,7 +406,11 @@ fn describe(r: &pickup::FailReason) -> String {
             "the largest principal strain passed max_strain before a lift test passed".into()
         }
         DepthLimit { .. } => "the fingers reached max_depth before a lift test passed".into(),
-        Unsupported { stage, would } => format!("{stage}: the body would {would:?}"),
+        Unsupported {
+            stage,
+            would,
+            motion,
+        } => format!("{stage}: the body would {}", would_text(*would, motion)),
         SlippedDuringLift {
             status,
             table_contacts,

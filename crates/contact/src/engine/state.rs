@@ -3,6 +3,8 @@
 use nalgebra::SVector;
 use serde::{Deserialize, Serialize};
 
+use super::motion::RigidMotion;
+
 /// Contact mode of a candidate node.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(tag = "mode", rename_all = "snake_case")]
@@ -151,6 +153,11 @@ pub enum Status {
         would: Would,
         /// Driving parameter where it happens.
         param: f64,
+        /// The rigid motion the body would make (`engine/motion.rs`): free with the
+        /// contacts' modes, driven by the stage's load; `None` where none is (a loss of
+        /// equilibrium through the body's deformation).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        motion: Option<RigidMotion>,
     },
     /// The stage stopped at a requested condition (e.g. a finger in gross slip).
     Stopped {
