@@ -119,6 +119,8 @@ pub struct Engine<const D: usize> {
     pub length_scale: f64,
     /// Largest diagonal entry of the condensed stiffness (N/m).
     stiffness_scale: f64,
+    /// Gap tolerance in m ([`Settings::gap_tol`], else `gap_tol_rel` × the body's size).
+    gap_tol: f64,
 }
 
 fn tangential<const D: usize>(v: &SVector<f64, D>, n: &SVector<f64, D>) -> SVector<f64, D> {
@@ -173,13 +175,30 @@ impl<const D: usize> Engine<D> {
         }
         let length_scale = (hi - lo).norm().max(1e-9);
         let stiffness_scale = body.s_diag_max;
+        let gap_tol = settings.gap_tol.unwrap_or_else(|| {
+            // the body's size: bounding box of all its nodes, not only the candidates, so that
+            // the tolerance does not depend on the candidate set
+            let (mut lo, mut hi) = (body.x0[0], body.x0[0]);
+            for p in &body.positions {
+                lo = lo.inf(p);
+                hi = hi.sup(p);
+            }
+            settings.gap_tol_rel * (hi - lo).norm().max(1e-9)
+        });
         Ok(Engine {
+            gap_tol,
             stiffness_scale,
             body,
             obstacles: obs,
             settings,
             length_scale,
         })
+    }
+
+    /// The gap tolerance in use, m ([`Settings::gap_tol`] if set, else
+    /// [`Settings::gap_tol_rel`] times the body's size).
+    pub fn gap_tol(&self) -> f64 {
+        self.gap_tol
     }
 
     /// The undeformed, unloaded initial state (all candidates free, obstacles at their
@@ -1370,7 +1389,7 @@ impl<const D: usize> Engine<D> {
         let mut last_flip: Option<(Vec<NodeContact<D>>, usize)> = None;
         let mut flipped: HashSet<usize> = HashSet::new();
         let mut released: HashSet<usize> = HashSet::new();
-        let tol_g = self.settings.gap_tol;
+        let tol_g = self.gap_tol;
         // Gross slip in a cycle: a stage that stops on gross slip whose search visits a mode
         // set with every contact of a stop group slipping, and then cycles, has no
         // quasi-static continuation with that group holding: the group slides as a whole.
@@ -1768,7 +1787,7 @@ impl<const D: usize> Engine<D> {
     fn predict_event(&self, st: &State<D>, r: &Sol<D>, stage: &Stage<D>) -> f64 {
         let fs = self.force_scale(st);
         let tol_f = self.settings.force_tol * fs;
-        let tol_g = self.settings.gap_tol;
+        let tol_g = self.gap_tol;
         let mut hmin = f64::INFINITY;
         for (a, c) in st.contacts.iter().enumerate() {
             match c.mode {
@@ -2044,7 +2063,7 @@ impl<const D: usize> Engine<D> {
     fn worst_violation(&self, s1: &State<D>) -> (f64, usize, EventFn, f64) {
         let fs = self.force_scale(s1);
         let tol_f = self.settings.force_tol * fs;
-        let tol_g = self.settings.gap_tol;
+        let tol_g = self.gap_tol;
         let mut worst = (f64::INFINITY, usize::MAX, EventFn::Gap, 0.0);
         for (a, c) in s1.contacts.iter().enumerate() {
             match c.mode {
@@ -2526,7 +2545,7 @@ impl<const D: usize> Engine<D> {
         }
         match (kind, st.contacts[a].mode) {
             (EventFn::Gap, Mode::Free) => {
-                let Some(k) = self.touching(st, a, 10.0 * self.settings.gap_tol) else {
+                let Some(k) = self.touching(st, a, 10.0 * self.gap_tol) else {
                     return false;
                 };
                 self.activate(st, a, k, None);
@@ -2593,7 +2612,7 @@ impl<const D: usize> Engine<D> {
                 };
                 let tv = self.event_value(&s1, ta, tk) + shift;
                 let tol = if tk == EventFn::Gap {
-                    self.settings.gap_tol
+                    self.gap_tol
                 } else {
                     self.settings.force_tol * self.force_scale(&s1)
                 };
@@ -2609,7 +2628,7 @@ impl<const D: usize> Engine<D> {
                 side = -1;
             } else {
                 let tol = if kind == EventFn::Gap {
-                    self.settings.gap_tol
+                    self.gap_tol
                 } else {
                     self.settings.force_tol * self.force_scale(st)
                 };

@@ -273,3 +273,87 @@ fn far_away_candidates_do_not_change_the_settled_forces() {
         }
     }
 }
+
+/// The gap tolerance scales with the body (issue #11 item 3): the block on its four feet,
+/// one foot 2e-12 of the block's size above the table (within the tolerance, 1e-10 of the
+/// size: it touches from the start), settled at three scales — 0.4 mm, 4 cm and 40 m, Young's
+/// modulus ∝ size so that the strains are the same — has the same events at the same load
+/// factors, and the same table forces relative to the weight. (With the former absolute
+/// 1e-11 m the 40 m block's raised foot was a gap: it touched down later, an event at
+/// λ ≈ 1e-7 the others do not have.)
+#[test]
+fn the_same_block_at_three_scales_has_the_same_events() {
+    /// (events as kind, node, λ; contact forces per weight)
+    type Settled = (Vec<(String, usize, f64)>, Vec<[f64; 3]>);
+    let settle = |s: f64, gap_tol: Option<f64>| {
+        let xs: Vec<f64> = (0..=4).map(|i| 0.01 * s * i as f64).collect();
+        let zs: Vec<f64> = (0..=2).map(|i| 0.01 * s * i as f64).collect();
+        let mut mesh = box_tets(&xs, &xs, &zs);
+        let size = (0.04f64.powi(2) * 2.0 + 0.02f64.powi(2)).sqrt() * s;
+        for p in mesh.nodes.iter_mut() {
+            let corner = (p[0] == 0.0 || p[0] == xs[4]) && (p[1] == 0.0 || p[1] == xs[4]);
+            if p[2] == 0.0 && !corner {
+                p[2] = 0.001 * s;
+            }
+            if p[2] == 0.0 && p[0] == xs[4] && p[1] == xs[4] {
+                p[2] = 2e-12 * size;
+            }
+        }
+        let mat = Material::new(1e6 * s, 0.3, 1000.0).unwrap();
+        let body = body_from_mesh(
+            &mesh,
+            &mat,
+            [0.0, 0.0, -9.8],
+            |_| [false; 3],
+            |x| x[2] <= 0.001 * s * 0.5,
+        );
+        let settings = Settings {
+            gap_tol,
+            ..Settings::default()
+        };
+        let eng = Engine::new(body.condense().unwrap(), vec![table(0.5)], settings).unwrap();
+        let mut st = eng.initial_state();
+        eng.reset_energy(&mut st);
+        let r = eng.run_stage(&mut st, &Stage::load(1.0));
+        assert_eq!(r.status, Status::Completed, "scale {s}: {:?}", r.status);
+        assert_invariants(&r.worst, "settle at scale");
+        let w: f64 = eng
+            .body
+            .load
+            .iter()
+            .skip(2)
+            .step_by(3)
+            .map(|f| f.abs())
+            .sum();
+        let ev: Vec<(String, usize, f64)> = r
+            .events
+            .iter()
+            .map(|e| (format!("{:?}", e.kind), e.node, e.lambda))
+            .collect();
+        let f: Vec<[f64; 3]> = st
+            .contacts
+            .iter()
+            .map(|c| [c.force[0] / w, c.force[1] / w, c.force[2] / w])
+            .collect();
+        (ev, f)
+    };
+    let same = |a: &Settled, b: &Settled| {
+        a.0.len() == b.0.len()
+            && a.0
+                .iter()
+                .zip(&b.0)
+                .all(|(x, y)| x.0 == y.0 && x.1 == y.1 && (x.2 - y.2).abs() <= 1e-9)
+            && a.1
+                .iter()
+                .zip(&b.1)
+                .all(|(x, y)| (0..3).all(|d| (x[d] - y[d]).abs() <= 1e-9))
+    };
+    let base = settle(1.0, None);
+    for s in [1e-2, 1e3] {
+        let r = settle(s, None);
+        assert!(same(&base, &r), "scale {s}: {:?}\nvs {:?}", r.0, base.0);
+    }
+    // the test can fail: an absolute 1e-11 m at 40 m is a gap of 2e-9 m
+    let abs = settle(1e3, Some(1e-11));
+    assert!(!same(&base, &abs), "{:?}", abs.0);
+}

@@ -998,7 +998,7 @@ enum Attempt {
 
 /// Boundary nodes that are not candidates and lie inside an enabled obstacle.
 fn penetrating(setup: &PickupSetup, run: &Run<3>, u: &[f64]) -> Vec<usize> {
-    let tol = run.eng.settings.gap_tol.max(1e-9);
+    let tol = run.eng.gap_tol().max(1e-9);
     let mut out = Vec::new();
     for &i in &setup.boundary_nodes {
         if setup.candidates.binary_search(&i).is_ok() {

@@ -198,7 +198,7 @@ impl<const D: usize> Engine<D> {
                 let x = self.position(s0, a);
                 let touching = self.obstacles[k]
                     .gap(&x, &target.offsets[k])
-                    .is_some_and(|g| g <= 10.0 * self.settings.gap_tol);
+                    .is_some_and(|g| g <= 10.0 * self.gap_tol);
                 let guess = match c.mode {
                     Mode::Stick { .. } => Branch::Stick,
                     Mode::Slip { .. } => Branch::Slip,
@@ -374,11 +374,7 @@ impl<const D: usize> Engine<D> {
                 continue;
             }
             if let Some(g) = o.gap(x, &st.offsets[k]) {
-                let lim = if reach > 0.0 {
-                    reach
-                } else {
-                    -self.settings.gap_tol
-                };
+                let lim = if reach > 0.0 { reach } else { -self.gap_tol };
                 if g <= lim && best.map_or(true, |(b, _)| g < b) {
                     best = Some((g, k));
                 }

@@ -7,8 +7,14 @@ use crate::ContactError;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Settings {
-    /// Gap tolerance for contact detection and event location, in m (default: 1e-11).
-    pub gap_tol: f64,
+    /// Gap tolerance for contact detection and event location, in m, where it is to be an
+    /// absolute length (default: none — `gap_tol_rel` times the body's size is used).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gap_tol: Option<f64>,
+    /// Gap tolerance relative to the body's size, the diagonal of the bounding box of all its
+    /// nodes (default: 1e-10; 1.1e-11 m on the tomato preset, whose absolute tolerance was
+    /// 1e-11 m before it scaled with the body).
+    pub gap_tol_rel: f64,
     /// Relative force tolerance for break/cone events (default: 1e-10).
     pub force_tol: f64,
     /// Largest parameter increment of one segment (default: 1e300, no limit).
@@ -71,7 +77,8 @@ pub struct Settings {
 impl Default for Settings {
     fn default() -> Self {
         Settings {
-            gap_tol: 1e-11,
+            gap_tol: None,
+            gap_tol_rel: 1e-10,
             force_tol: 1e-10,
             max_step: 1e300,
             max_slip_turn: 0.05,
@@ -99,8 +106,16 @@ impl Settings {
     /// Checks that all values are finite and positive.
     pub fn validate(&self) -> Result<(), ContactError> {
         let bad = |reason: String| Err(ContactError::InvalidInput { reason });
-        if !(self.gap_tol.is_finite() && self.gap_tol > 0.0) {
-            return bad(format!("gap_tol = {} must be > 0", self.gap_tol));
+        if let Some(g) = self.gap_tol {
+            if !(g.is_finite() && g > 0.0) {
+                return bad(format!("gap_tol = {g} must be > 0 (m)"));
+            }
+        }
+        if !(self.gap_tol_rel.is_finite() && self.gap_tol_rel > 0.0 && self.gap_tol_rel < 1e-3) {
+            return bad(format!(
+                "gap_tol_rel = {} must be > 0 and < 1e-3 (a fraction of the body's size)",
+                self.gap_tol_rel
+            ));
         }
         if !(self.force_tol.is_finite() && self.force_tol > 0.0) {
             return bad(format!("force_tol = {} must be > 0", self.force_tol));
