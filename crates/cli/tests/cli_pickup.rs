@@ -64,8 +64,16 @@ fn default_pickup_lifts_the_tomato_and_writes_everything() {
         "contacts.svg",
         "grasp.png",
         "grasp.svg",
+        "margins.png",
+        "margins.svg",
     ] {
         assert!(out.join(name).is_file(), "{name} not written");
+    }
+    // margins are on by default: one bar per test, the cap drawn
+    assert!(r["margins"]["force"].is_array());
+    let bars = std::fs::read_to_string(out.join("margins.svg")).unwrap();
+    for word in ["+x", "-z", "+twist", "-twist", "cap"] {
+        assert!(bars.contains(word), "margins.svg lacks {word}");
     }
     // the dump replays to a completed run whose fingers carry the weight
     let rj = dir.path().join("replay.json");

@@ -1,8 +1,9 @@
-//! Line plots written as PNG or SVG (chosen by the file extension) with the bundled DejaVu Sans
-//! font, so no system font library is needed.
+//! Line plots and horizontal bar charts written as PNG or SVG (chosen by the file extension)
+//! with the bundled DejaVu Sans font, so no system font library is needed.
 
 use crate::ReportError;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::Path;
 use std::sync::Once;
 
@@ -182,6 +183,243 @@ impl Chart for LinePlot {
     }
 }
 
+/// A colour class of a [`BarPlot`]: what bars of this colour mean (the legend entry).
+#[derive(Debug, Clone, PartialEq)]
+pub struct BarClass {
+    /// Legend label.
+    pub label: String,
+    /// Fill colour, RGB.
+    pub rgb: (u8, u8, u8),
+}
+
+/// One bar of a [`BarPlot`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Bar {
+    /// Label beside the bar (on the category axis).
+    pub label: String,
+    /// Length of the bar from zero; `None` (or a non-finite value) draws no bar, only the note:
+    /// a result that is not a number, such as a solver breakdown, is never shown as a length.
+    pub value: Option<f64>,
+    /// Index into [`BarPlot::classes`]: the bar's colour.
+    pub class: usize,
+    /// Text written at the end of the bar (or at zero when there is no bar), e.g. the value.
+    pub note: Option<String>,
+}
+
+/// A horizontal bar chart: one bar per category from top to bottom, coloured by class, with an
+/// optional vertical reference line (e.g. a cap) and a legend of the classes used.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BarPlot {
+    /// Title above the chart.
+    pub title: String,
+    /// Label of the value axis (with unit).
+    pub value_label: String,
+    /// The bars, drawn from top to bottom.
+    pub bars: Vec<Bar>,
+    /// Colour classes; a bar whose class is out of range is drawn grey.
+    pub classes: Vec<BarClass>,
+    /// A vertical line at this value with its legend label.
+    pub reference: Option<(f64, String)>,
+    /// Pixel size (default 1000 × 500, the right-hand 240 pixels for the legend).
+    pub size: (u32, u32),
+}
+
+impl BarPlot {
+    /// A new chart without bars.
+    pub fn new(title: &str, value_label: &str, classes: Vec<BarClass>) -> Self {
+        BarPlot {
+            title: title.into(),
+            value_label: value_label.into(),
+            bars: Vec::new(),
+            classes,
+            reference: None,
+            size: (1000, 500),
+        }
+    }
+
+    /// Adds a bar.
+    pub fn bar(mut self, b: Bar) -> Self {
+        self.bars.push(b);
+        self
+    }
+
+    /// Draws a vertical reference line at `value`, labelled `label` in the legend.
+    pub fn reference(mut self, value: f64, label: &str) -> Self {
+        self.reference = Some((value, label.into()));
+        self
+    }
+
+    /// Writes the chart to `path`; `.svg` gives SVG, anything else PNG. Atomic.
+    pub fn write(&self, path: &Path) -> Result<(), ReportError> {
+        write_chart(self, path)
+    }
+
+    fn value(b: &Bar) -> Option<f64> {
+        b.value.filter(|v| v.is_finite())
+    }
+
+    fn color(&self, class: usize) -> RGBColor {
+        self.classes
+            .get(class)
+            .map_or(RGBColor(150, 150, 150), |c| {
+                RGBColor(c.rgb.0, c.rgb.1, c.rgb.2)
+            })
+    }
+}
+
+/// Width of a [`BarPlot`]'s legend column, pixels.
+const LEGEND_PX: i32 = 240;
+
+impl Chart for BarPlot {
+    fn pixels(&self) -> (u32, u32) {
+        self.size
+    }
+
+    fn draw_on<DB: DrawingBackend>(
+        &self,
+        root: DrawingArea<DB, plotters::coord::Shift>,
+    ) -> Result<(), String>
+    where
+        DB::ErrorType: 'static,
+    {
+        let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
+        root.fill(&WHITE).map_err(e)?;
+        let n = self.bars.len().max(1);
+        let reference = self.reference.as_ref().filter(|r| r.0.is_finite());
+        let (mut lo, mut hi) = (0.0f64, 0.0f64);
+        for v in self
+            .bars
+            .iter()
+            .filter_map(Self::value)
+            .chain(reference.map(|r| r.0))
+        {
+            lo = lo.min(v);
+            hi = hi.max(v);
+        }
+        if hi <= lo {
+            hi = lo + 1.0;
+        }
+        // room on the right for the notes at the bars' ends
+        let span = hi - lo;
+        let (x0, x1) = (
+            lo - if lo < 0.0 { 0.05 * span } else { 0.0 },
+            hi + 0.3 * span,
+        );
+        let label_px = 12
+            + 8 * self
+                .bars
+                .iter()
+                .map(|b| b.label.chars().count())
+                .max()
+                .unwrap_or(0) as u32;
+        let (plot_area, _legend) =
+            root.split_horizontally(self.size.0.saturating_sub(LEGEND_PX as u32));
+        let mut chart = ChartBuilder::on(&plot_area)
+            .caption(&self.title, ("sans-serif", 22))
+            .margin(15)
+            .x_label_area_size(45)
+            .y_label_area_size(label_px.max(30))
+            .build_cartesian_2d(x0..x1, -0.5..(n as f64 - 0.5))
+            .map_err(e)?;
+        chart
+            .configure_mesh()
+            .disable_y_mesh()
+            .light_line_style(WHITE)
+            .y_labels(0)
+            .x_desc(&self.value_label)
+            .label_style(("sans-serif", 14))
+            .draw()
+            .map_err(e)?;
+        // bar i from the top: row n − 1 − i
+        let row = |i: usize| (n - 1 - i) as f64;
+        let label_font = ("sans-serif", 15)
+            .into_font()
+            .color(&BLACK)
+            .pos(Pos::new(HPos::Right, VPos::Center));
+        let note_font = ("sans-serif", 13)
+            .into_font()
+            .color(&BLACK)
+            .pos(Pos::new(HPos::Left, VPos::Center));
+        for (i, b) in self.bars.iter().enumerate() {
+            let y = row(i);
+            let (px, py) = chart.backend_coord(&(x0, y));
+            root.draw(&Text::new(
+                b.label.clone(),
+                (px - 8, py),
+                label_font.clone(),
+            ))
+            .map_err(e)?;
+            let end = match Self::value(b) {
+                Some(v) => {
+                    let color = self.color(b.class);
+                    chart
+                        .draw_series(std::iter::once(Rectangle::new(
+                            [(0.0, y - 0.35), (v, y + 0.35)],
+                            color.filled(),
+                        )))
+                        .map_err(e)?;
+                    chart
+                        .draw_series(std::iter::once(Rectangle::new(
+                            [(0.0, y - 0.35), (v, y + 0.35)],
+                            BLACK.stroke_width(1),
+                        )))
+                        .map_err(e)?;
+                    v.max(0.0)
+                }
+                None => 0.0,
+            };
+            if let Some(note) = &b.note {
+                let (nx, ny) = chart.backend_coord(&(end, y));
+                let (zx, _) = chart.backend_coord(&(0.0f64.max(x0), y));
+                let right = chart.backend_coord(&(x1, y)).0;
+                let (tw, _) = root.estimate_text_size(note, &note_font).map_err(e)?;
+                // a note that would run past the plot goes inside its (long enough) bar
+                let (at, font) = if nx + 5 + tw as i32 > right && nx - zx > tw as i32 + 10 {
+                    (
+                        (nx - 5, ny),
+                        note_font.pos(Pos::new(HPos::Right, VPos::Center)),
+                    )
+                } else {
+                    ((nx + 5, ny), note_font.clone())
+                };
+                root.draw(&Text::new(note.clone(), at, font)).map_err(e)?;
+            }
+        }
+        // legend in the right-hand column: the classes used, then the reference line
+        let font = ("sans-serif", 13).into_font().color(&BLACK);
+        let (lx, mut ly) = (self.size.0 as i32 - LEGEND_PX + 10, 60);
+        for (k, c) in self.classes.iter().enumerate() {
+            if !self.bars.iter().any(|b| b.class == k) {
+                continue;
+            }
+            root.draw(&Rectangle::new(
+                [(lx, ly), (lx + 16, ly + 12)],
+                self.color(k).filled(),
+            ))
+            .map_err(e)?;
+            root.draw(&Text::new(c.label.clone(), (lx + 22, ly), font.clone()))
+                .map_err(e)?;
+            ly += 22;
+        }
+        if let Some((v, label)) = reference {
+            chart
+                .draw_series(LineSeries::new(
+                    vec![(*v, -0.5), (*v, n as f64 - 0.5)],
+                    BLACK.stroke_width(2),
+                ))
+                .map_err(e)?;
+            root.draw(&PathElement::new(
+                vec![(lx, ly + 6), (lx + 16, ly + 6)],
+                BLACK.stroke_width(2),
+            ))
+            .map_err(e)?;
+            root.draw(&Text::new(label.clone(), (lx + 22, ly), font))
+                .map_err(e)?;
+        }
+        root.present().map_err(e)
+    }
+}
+
 /// A picture plotters can draw on any backend (line plots, force diagrams).
 pub(crate) trait Chart {
     /// Pixel size.
@@ -248,5 +486,64 @@ mod tests {
         let bytes = std::fs::read(&png).unwrap();
         assert_eq!(&bytes[1..4], b"PNG");
         assert!(std::fs::read_to_string(&svg).unwrap().contains("<svg"));
+    }
+
+    fn bars() -> BarPlot {
+        let classes = vec![
+            BarClass {
+                label: "held".into(),
+                rgb: (40, 160, 70),
+            },
+            BarClass {
+                label: "broke down".into(),
+                rgb: (150, 150, 150),
+            },
+        ];
+        BarPlot::new("margins", "extra load (weights)", classes)
+            .bar(Bar {
+                label: "+x".into(),
+                value: Some(2.5),
+                class: 0,
+                note: Some("2.5".into()),
+            })
+            .bar(Bar {
+                label: "−z".into(),
+                value: None,
+                class: 1,
+                note: Some("breakdown".into()),
+            })
+            .bar(Bar {
+                label: "+twist".into(),
+                value: Some(f64::NAN),
+                class: 7,
+                note: None,
+            })
+            .reference(5.0, "cap")
+    }
+
+    #[test]
+    fn bar_plot_writes_png_and_svg() {
+        let dir = tempfile::tempdir().unwrap();
+        let plot = bars();
+        let png = dir.path().join("b.png");
+        let svg = dir.path().join("b.svg");
+        plot.write(&png).unwrap();
+        plot.write(&svg).unwrap();
+        let bytes = std::fs::read(&png).unwrap();
+        assert_eq!(&bytes[1..4], b"PNG");
+        let text = std::fs::read_to_string(&svg).unwrap();
+        for word in ["+x", "breakdown", "+twist", "cap", "held", "broke down"] {
+            assert!(text.contains(word), "{word} missing from the SVG");
+        }
+        // the one finite bar is drawn filled in its class colour; the breakdown and the NaN
+        // get no bar (the green of the legend swatch is the only other fill)
+        assert_eq!(text.matches("fill=\"#28A046\"").count(), 2, "{text}");
+    }
+
+    #[test]
+    fn empty_bar_plot_still_draws() {
+        let dir = tempfile::tempdir().unwrap();
+        let plot = BarPlot::new("none", "v", Vec::new());
+        plot.write(&dir.path().join("e.svg")).unwrap();
     }
 }

@@ -515,8 +515,89 @@ fn write_outputs(dir: &Path, setup: &PickupSetup, res: &PickupResult) -> anyhow:
             files += 1;
         }
     }
+    if let Some(plot) = margins_plot(setup, res) {
+        for ext in ["png", "svg"] {
+            let p = dir.join(format!("margins.{ext}"));
+            plot.write(&p)
+                .with_context(|| format!("writing {}", p.display()))?;
+            files += 1;
+        }
+    }
     files += write_picture(dir, setup, res)?;
     Ok(files)
+}
+
+/// The grasp margins as bars: the forces in object weights W, the twists divided by W·r_g
+/// (r_g the radius of gyration about the grip axis) so that the one cap line serves both;
+/// each bar coloured by how its test ended. A breakdown gets no bar: it is not a margin.
+fn margins_plot(
+    setup: &PickupSetup,
+    res: &PickupResult,
+) -> Option<softgrasp::report::plot::BarPlot> {
+    use softgrasp::grasp::drivers::{LiftOutcome::*, MarginTest};
+    use softgrasp::report::plot::{Bar, BarClass, BarPlot};
+    let m = res.margins.as_ref()?;
+    let class = |label: &str, rgb| BarClass {
+        label: label.into(),
+        rgb,
+    };
+    let classes = vec![
+        class("held to the cap", (40, 160, 70)),
+        class("finger slips", (240, 140, 0)),
+        class("slid in the grip", (60, 110, 200)),
+        class("cannot hold", (210, 40, 40)),
+        class("solver breakdown (not a margin)", (150, 150, 150)),
+    ];
+    let twist_unit = setup.weight * m.gyration_radius;
+    // a test's bar on the plotted scale (its margin / `per`), the note saying how it ended
+    let bar = |t: &MarginTest, per: f64, twist: bool| {
+        let (class, how) = match (&t.outcome, t.margin) {
+            (Breakdown { .. }, _) | (_, None) => (4, String::new()),
+            (Passed, _) => (0, "held to the cap".into()),
+            (GrossSlip { finger }, _) => (1, format!("finger {} slips", finger + 1)),
+            (Slid { slip }, _) => (2, format!("slid {:.2} mm", 1e3 * slip)),
+            (CannotHold { would }, _) => (3, format!("would {would:?}")),
+        };
+        let (value, note) = match t.margin.filter(|_| class != 4) {
+            None => (None, "breakdown".to_string()),
+            Some(b) => {
+                let raw = if twist {
+                    format!("{b:.2e} N·m, ")
+                } else {
+                    String::new()
+                };
+                let v = b / per;
+                let at_least = if class == 0 { "≥ " } else { "" };
+                (Some(v), format!("{at_least}{v:.2} ({raw}{how})"))
+            }
+        };
+        Bar {
+            label: t.load.clone(),
+            value,
+            class,
+            note: Some(note),
+        }
+    };
+    let cap = m.force.first().or(m.torque.first()).map_or(5.0, |t| t.cap);
+    let mut plot = BarPlot::new(
+        &format!(
+            "{}: grasp margins (extra load held before the grip fails)",
+            setup.name
+        ),
+        &format!(
+            "forces: object weights W; twists: N·m / (W·r_g), r_g = {:.1} mm",
+            1e3 * m.gyration_radius
+        ),
+        classes,
+    )
+    .reference(cap, &format!("cap ({cap} W; twists {cap} W·r_g)"));
+    for t in &m.force {
+        plot = plot.bar(bar(t, 1.0, false));
+    }
+    for t in &m.torque {
+        plot = plot.bar(bar(t, twist_unit, true));
+    }
+    Some(plot)
 }
 
 fn element_von_mises(setup: &PickupSetup, u: &[f64]) -> Vec<f64> {
