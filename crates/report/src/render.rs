@@ -4,7 +4,11 @@
 //! opening ParaView. PNG or SVG by the file extension, bundled font, no system libraries.
 //!
 //! Hidden surfaces by the painter's algorithm (far to near, back faces culled), which is exact
-//! for the closed convex-ish surfaces of fruit and close enough for a picture elsewhere.
+//! for the closed convex-ish surfaces of fruit and close enough for a picture elsewhere. The
+//! spheres are drawn translucent and the markers last, on top of them: a fingertip sits in
+//! front of its contact patch from almost every viewpoint, and the patch (its stress, its
+//! contact modes) is what the picture is for. A marker behind the surface itself is drawn as
+//! a ring, a visible one as a dot with a dark outline.
 use crate::plot::{write_chart, Chart};
 use crate::ReportError;
 use plotters::prelude::*;
@@ -32,7 +36,8 @@ pub struct SurfaceView {
     pub markers: Vec<Marker>,
     /// Legend label of each marker kind.
     pub marker_labels: Vec<String>,
-    /// Spheres: centre (m) and radius (m), drawn grey (tessellated, hidden like the faces).
+    /// Spheres: centre (m) and radius (m), drawn translucent grey (tessellated, hidden like the
+    /// faces; the markers show through them).
     pub spheres: Vec<([f64; 3], f64)>,
     /// Direction from the object toward the viewer (need not be unit).
     pub view_dir: [f64; 3],
@@ -97,7 +102,27 @@ fn unit(a: [f64; 3]) -> [f64; 3] {
 enum Item {
     Face(usize),
     Ball(usize),
-    Marker(usize),
+}
+
+/// Opacity of the spheres.
+const BALL_ALPHA: f64 = 0.55;
+
+/// Whether a point `q` = (x, y, depth) in view coordinates (depth toward the viewer) lies
+/// behind one of the triangles `tris` (each given by its projected corners) by more than `tol`.
+fn hidden_behind(q: (f64, f64, f64), tris: &[[(f64, f64, f64); 3]], tol: f64) -> bool {
+    tris.iter().any(|t| {
+        let [a, b, c] = *t;
+        let det = (b.0 - a.0) * (c.1 - a.1) - (c.0 - a.0) * (b.1 - a.1);
+        if det.abs() < 1e-300 {
+            return false;
+        }
+        // barycentric coordinates of q
+        let l1 = ((q.0 - a.0) * (c.1 - a.1) - (c.0 - a.0) * (q.1 - a.1)) / det;
+        let l2 = ((b.0 - a.0) * (q.1 - a.1) - (q.0 - a.0) * (b.1 - a.1)) / det;
+        let l0 = 1.0 - l1 - l2;
+        let eps = -1e-9;
+        l0 >= eps && l1 >= eps && l2 >= eps && l0 * a.2 + l1 * b.2 + l2 * c.2 > q.2 + tol
+    })
 }
 
 /// A sphere as outward triangles (latitude–longitude, 12 × 24).
@@ -220,6 +245,8 @@ impl Chart for SurfaceView {
         let light = unit([w[0] + 0.3 * up[0], w[1] + 0.3 * up[1], w[2] + 0.3 * up[2]]);
         // Painter's order.
         let mut items: Vec<(f64, Item)> = Vec::new();
+        // the front faces in view coordinates: what can hide a marker
+        let mut front: Vec<[(f64, f64, f64); 3]> = Vec::new();
         for (i, f) in self.faces.iter().enumerate() {
             let n = cross(sub(f[1], f[0]), sub(f[2], f[0]));
             if dot(n, w) <= 0.0 {
@@ -227,6 +254,7 @@ impl Chart for SurfaceView {
             }
             let d = (proj(f[0]).2 + proj(f[1]).2 + proj(f[2]).2) / 3.0;
             items.push((d, Item::Face(i)));
+            front.push([proj(f[0]), proj(f[1]), proj(f[2])]);
         }
         let balls: Vec<[[f64; 3]; 3]> = self
             .spheres
@@ -241,13 +269,8 @@ impl Chart for SurfaceView {
             let d = (proj(f[0]).2 + proj(f[1]).2 + proj(f[2]).2) / 3.0;
             items.push((d, Item::Ball(i)));
         }
-        for (i, m) in self.markers.iter().enumerate() {
-            // slightly in front of the surface it sits on
-            let d = proj(m.position).2 + 1e-6 * (x1 - x0);
-            items.push((d, Item::Marker(i)));
-        }
         items.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let dot_r = ((w_px.min(h_px)) / 160.0).max(2.0) as i32;
+        let dot_r = ((w_px.min(h_px)) / 130.0).max(2.0) as i32;
         // a triangle in pixels
         let screen = |f: &[[f64; 3]; 3]| -> Vec<(i32, i32)> {
             f.iter()
@@ -276,17 +299,38 @@ impl Chart for SurfaceView {
                     let pts = screen(&f);
                     root.draw(&Polygon::new(
                         pts,
-                        RGBColor(g, g, g.saturating_add(10)).filled(),
+                        RGBColor(g, g, g.saturating_add(10))
+                            .mix(BALL_ALPHA)
+                            .filled(),
                     ))
                     .map_err(e)?;
                 }
-                Item::Marker(i) => {
-                    let m = self.markers[i];
-                    let (x, y, _) = proj(m.position);
-                    let col = MARKER_COLORS[m.kind % MARKER_COLORS.len()];
-                    root.draw(&Circle::new(px(x, y), dot_r, col.filled()))
+            }
+        }
+        // a ring three pixels wide (plotters' wide strokes of small circles are ragged)
+        let ring =
+            |root: &DrawingArea<DB, plotters::coord::Shift>, at: (i32, i32), col: RGBColor| {
+                for k in 0..2 {
+                    root.draw(&Circle::new(at, dot_r - k, col.stroke_width(1)))
                         .map_err(e)?;
                 }
+                Ok::<(), String>(())
+            };
+        // Markers last, over the translucent spheres; behind the surface: rings.
+        let tol = 1e-3 * (x1 - x0).max(y1 - y0);
+        let mut rings = false;
+        for m in &self.markers {
+            let q = proj(m.position);
+            let col = MARKER_COLORS[m.kind % MARKER_COLORS.len()];
+            let at = px(q.0, q.1);
+            if hidden_behind(q, &front, tol) {
+                rings = true;
+                ring(&root, at, col)?;
+            } else {
+                root.draw(&Circle::new(at, dot_r + 1, BLACK.filled()))
+                    .map_err(e)?;
+                root.draw(&Circle::new(at, dot_r, col.filled()))
+                    .map_err(e)?;
             }
         }
         // Colour bar.
@@ -310,6 +354,8 @@ impl Chart for SurfaceView {
         }
         for (k, label) in self.marker_labels.iter().enumerate() {
             let y = h_px as i32 - 140 + 22 * k as i32;
+            root.draw(&Circle::new((cb_x + 8, y + 7), dot_r + 1, BLACK.filled()))
+                .map_err(e)?;
             root.draw(&Circle::new(
                 (cb_x + 8, y + 7),
                 dot_r,
@@ -317,6 +363,12 @@ impl Chart for SurfaceView {
             ))
             .map_err(e)?;
             root.draw(&Text::new(label.clone(), (cb_x + 22, y), font.clone()))
+                .map_err(e)?;
+        }
+        if rings {
+            let y = h_px as i32 - 140 + 22 * self.marker_labels.len() as i32;
+            ring(&root, (cb_x + 8, y + 7), BLACK)?;
+            root.draw(&Text::new("behind", (cb_x + 22, y), font.clone()))
                 .map_err(e)?;
         }
         root.present().map_err(e)?;
@@ -369,5 +421,60 @@ mod tests {
         assert_eq!(polys, 1 + ball_front, "{svg}");
         assert_eq!(colormap(0.0), (68, 1, 84));
         assert_eq!(colormap(1.0), (253, 231, 37));
+    }
+
+    /// Renders `view` into an RGB buffer and returns the pixel at the middle of the drawing
+    /// box (where the centre of the scene's extent lands) and whether the marker colour
+    /// `col` occurs within `r` pixels of it.
+    fn centre_pixel(view: &SurfaceView, col: RGBColor, r: i64) -> ([u8; 3], bool) {
+        crate::plot::register_font();
+        let (w, h) = view.size;
+        let mut buf = vec![0u8; 3 * (w * h) as usize];
+        view.draw_on(BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area())
+            .unwrap();
+        let (cx, cy) = (
+            (0.5 * (30.0 + w as f64 - 140.0)).round() as i64,
+            (0.5 * (45.0 + h as f64 - 20.0)).round() as i64,
+        );
+        let at = |x: i64, y: i64| {
+            let k = 3 * (y * w as i64 + x) as usize;
+            [buf[k], buf[k + 1], buf[k + 2]]
+        };
+        let want = [col.0, col.1, col.2];
+        let near = (-r..=r).any(|dy| (-r..=r).any(|dx| at(cx + dx, cy + dy) == want));
+        (at(cx, cy), near)
+    }
+
+    /// Regression (grasp.png): the contact markers under a fingertip were painted over by
+    /// the sphere and could not be seen. A marker behind a sphere is drawn on top of it; a
+    /// marker behind the surface itself is a ring (its centre keeps the surface's colour).
+    #[test]
+    fn marker_behind_a_sphere_shows_and_behind_a_face_is_a_ring() {
+        let red = MARKER_COLORS[1];
+        let mut view = SurfaceView {
+            title: String::new(),
+            faces: Vec::new(),
+            values: Vec::new(),
+            markers: vec![Marker {
+                position: [0.0, 0.0, -2.0],
+                kind: 1,
+            }],
+            marker_labels: Vec::new(),
+            spheres: vec![([0.0, 0.0, 0.0], 1.0)],
+            view_dir: [0.0, 0.0, 1.0],
+            size: (650, 650),
+        };
+        let (px, _) = centre_pixel(&view, red, 0);
+        assert_eq!(px, [red.0, red.1, red.2], "marker hidden by the sphere");
+        // a face in front of both, centred on the same point
+        view.faces = vec![[[-3.0, -3.0, 1.5], [3.0, -3.0, 1.5], [0.0, 3.0, 1.5]]];
+        view.values = vec![0.0];
+        let (px, near) = centre_pixel(&view, red, 5);
+        assert_ne!(
+            px,
+            [red.0, red.1, red.2],
+            "marker behind the face drawn filled"
+        );
+        assert!(near, "no ring for the marker behind the face");
     }
 }
