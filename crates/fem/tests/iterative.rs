@@ -251,7 +251,7 @@ fn tentative_prolongator_reproduces_the_rigid_modes_on_every_level() {
         for i in 0..nc {
             let (c, v) = tt.row(i);
             for (&j, &x) in c.iter().zip(v) {
-                let want = if i == j { 1.0 } else { 0.0 };
+                let want = if i == j as usize { 1.0 } else { 0.0 };
                 assert!((x - want).abs() < 1e-12, "TᵀT[{i},{j}] = {x}");
             }
         }

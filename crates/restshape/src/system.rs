@@ -649,14 +649,14 @@ impl<'a> System<'a> {
         self.counters.factorizations.fetch_add(1, Ordering::Relaxed);
         if let Some(cg) = &self.cg {
             use softgrasp_fem::iterative::amg::{AmgHierarchy, AmgSettings};
-            use softgrasp_fem::iterative::csr::CsrMatrix;
+            use softgrasp_fem::iterative::csr::{CsrMatrix, Idx};
             let n = self.ndof();
             // The pattern is symmetric with both triangles stored: its columns are its rows.
             let a = CsrMatrix::new(
                 n,
                 n,
                 self.col_ptr.clone(),
-                self.row_idx.clone(),
+                self.row_idx.iter().map(|&r| r as Idx).collect(),
                 k_values.to_vec(),
             )
             .map_err(|reason| RestShapeError::Factorization { reason })?;

@@ -577,7 +577,7 @@ fn margins_plot(
             (Passed, _) => (0, "held to the cap".into()),
             (GrossSlip { finger }, _) => (1, format!("finger {} slips", finger + 1)),
             (Slid { slip }, _) => (2, format!("slid {:.2} mm", 1e3 * slip)),
-            (CannotHold { would }, _) => (3, format!("would {would:?}")),
+            (CannotHold { would, .. }, _) => (3, format!("would {would:?}")),
         };
         let (value, note) = match t.margin.filter(|_| class != 4) {
             None => (None, "breakdown".to_string()),

@@ -40,7 +40,7 @@
 //! the six rigid-body modes with node blocks on faer matrices, as the 3D elasticity operator
 //! needs (with only the constant, SA-AMG for elasticity loses its mesh independence).
 
-use super::csr::{dot, CsrMatrix};
+use super::csr::{dot, CsrMatrix, Idx};
 use crate::FemError;
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt;
@@ -398,7 +398,7 @@ fn gauss_seidel(a: &CsrMatrix, inv_diag: &[f64], b: &[f64], x: &mut [f64], forwa
         let (c, v) = a.row(i);
         let mut s = b[i];
         for (&j, &aij) in c.iter().zip(v) {
-            s -= aij * x[j];
+            s -= aij * x[j as usize];
         }
         x[i] += s * inv_diag[i];
     };
@@ -427,7 +427,7 @@ fn aggregate(a: &CsrMatrix, blocks: &[usize], theta: f64) -> (Vec<usize>, usize)
         for i in blocks[b]..blocks[b + 1] {
             let (c, v) = a.row(i);
             for (&j, &x) in c.iter().zip(v) {
-                if blk_of[j] == b {
+                if blk_of[j as usize] == b {
                     diag[b] += x * x;
                 }
             }
@@ -444,7 +444,7 @@ fn aggregate(a: &CsrMatrix, blocks: &[usize], theta: f64) -> (Vec<usize>, usize)
         for i in blocks[b]..blocks[b + 1] {
             let (c, v) = a.row(i);
             for (&j, &x) in c.iter().zip(v) {
-                let bj = blk_of[j];
+                let bj = blk_of[j as usize];
                 if bj == b {
                     continue;
                 }
@@ -602,7 +602,7 @@ fn tentative(
     let mut cols = Vec::with_capacity(n * m);
     let mut vals = Vec::with_capacity(n * m);
     for d in 0..n {
-        cols.extend(row_first[d]..row_first[d] + row_len[d]);
+        cols.extend((row_first[d]..row_first[d] + row_len[d]).map(|j| j as Idx));
         vals.extend_from_slice(&row_vals[d]);
         ptr.push(cols.len());
     }
@@ -668,8 +668,8 @@ fn smooth_prolongator(t: &CsrMatrix, at: &CsrMatrix, inv_diag: &[f64], omega: f6
         let f = omega * inv_diag[i];
         let (mut p, mut q) = (0, 0);
         while p < tc.len() || q < ac.len() {
-            let jt = tc.get(p).copied().unwrap_or(usize::MAX);
-            let ja = ac.get(q).copied().unwrap_or(usize::MAX);
+            let jt = tc.get(p).copied().unwrap_or(Idx::MAX);
+            let ja = ac.get(q).copied().unwrap_or(Idx::MAX);
             if jt == ja {
                 cols.push(jt);
                 vals.push(tv[p] - f * av[q]);
@@ -699,7 +699,7 @@ fn dense_cholesky(a: &CsrMatrix, level: usize) -> Result<Mat<f64>, FemError> {
     for i in 0..n {
         let (c, v) = a.row(i);
         for (&j, &x) in c.iter().zip(v) {
-            m[(i, j)] = x;
+            m[(i, j as usize)] = x;
         }
     }
     let diag: Vec<f64> = (0..n).map(|i| m[(i, i)]).collect();

@@ -12,13 +12,18 @@ const ROW_CHUNK: usize = 1024;
 /// Entries per partial sum in [`dot`] (fixed: the sum order does not depend on the threads).
 const DOT_CHUNK: usize = 8192;
 
+/// Column index type: 32 bits. Products and Gauss–Seidel sweeps are memory-bound, and a
+/// 4-byte index with an 8-byte value moves 12 bytes per entry instead of 16 (the 1M-tet
+/// systems have ~5·10⁵ columns, far below 2³²; [`CsrMatrix::new`] refuses more).
+pub type Idx = u32;
+
 /// A real sparse matrix in compressed sparse rows; column indices ascend within each row.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CsrMatrix {
     nrows: usize,
     ncols: usize,
     ptr: Vec<usize>,
-    col: Vec<usize>,
+    col: Vec<Idx>,
     val: Vec<f64>,
 }
 
@@ -26,14 +31,19 @@ impl CsrMatrix {
     /// Builds a matrix from its rows: `ptr` (length `nrows + 1`, non-decreasing, from 0 to
     /// `col.len()`), column indices `col` (ascending within a row, below `ncols`) and values.
     ///
-    /// Errors: inconsistent arrays, with what is wrong.
+    /// Errors: inconsistent arrays, or more than 2³² − 1 columns, with what is wrong.
     pub fn new(
         nrows: usize,
         ncols: usize,
         ptr: Vec<usize>,
-        col: Vec<usize>,
+        col: Vec<Idx>,
         val: Vec<f64>,
     ) -> Result<Self, String> {
+        if ncols > Idx::MAX as usize {
+            return Err(format!(
+                "{ncols} columns: more than the 32-bit column index holds"
+            ));
+        }
         if ptr.len() != nrows + 1 || ptr[0] != 0 || ptr[nrows] != col.len() {
             return Err(format!(
                 "row pointer of length {} does not describe {nrows} rows of {} entries",
@@ -53,7 +63,7 @@ impl CsrMatrix {
                 return Err(format!("row pointer decreases at row {i}"));
             }
             let c = &col[ptr[i]..ptr[i + 1]];
-            if c.windows(2).any(|w| w[0] >= w[1]) || c.last().is_some_and(|&j| j >= ncols) {
+            if c.windows(2).any(|w| w[0] >= w[1]) || c.last().is_some_and(|&j| j as usize >= ncols) {
                 return Err(format!(
                     "row {i}: column indices not ascending or out of range"
                 ));
@@ -89,7 +99,7 @@ impl CsrMatrix {
     }
 
     /// Column indices of all rows, concatenated.
-    pub fn col_idx(&self) -> &[usize] {
+    pub fn col_idx(&self) -> &[Idx] {
         &self.col
     }
 
@@ -102,7 +112,7 @@ impl CsrMatrix {
     ///
     /// # Panics
     /// When `i ≥ nrows()`, like slice indexing.
-    pub fn row(&self, i: usize) -> (&[usize], &[f64]) {
+    pub fn row(&self, i: usize) -> (&[Idx], &[f64]) {
         let r = self.ptr[i]..self.ptr[i + 1];
         (&self.col[r.clone()], &self.val[r])
     }
@@ -119,7 +129,7 @@ impl CsrMatrix {
                     let (cols, vals) = self.row(i0 + k);
                     let mut s = 0.0;
                     for (&j, &v) in cols.iter().zip(vals) {
-                        s += v * x[j];
+                        s += v * x[j as usize];
                     }
                     *yi = s;
                 }
@@ -137,7 +147,7 @@ impl CsrMatrix {
                     let (cols, vals) = self.row(i0 + k);
                     let mut s = 0.0;
                     for (&j, &v) in cols.iter().zip(vals) {
-                        s += (v * x[j]).abs();
+                        s += (v * x[j as usize]).abs();
                     }
                     *yi = s;
                 }
@@ -163,7 +173,7 @@ impl CsrMatrix {
         (0..self.nrows)
             .map(|i| {
                 let (c, v) = self.row(i);
-                c.binary_search(&i).map(|p| v[p]).unwrap_or(0.0)
+                c.binary_search(&(i as Idx)).map(|p| v[p]).unwrap_or(0.0)
             })
             .collect()
     }
@@ -172,18 +182,19 @@ impl CsrMatrix {
     pub fn transpose(&self) -> CsrMatrix {
         let mut ptr = vec![0usize; self.ncols + 1];
         for &j in &self.col {
-            ptr[j + 1] += 1;
+            ptr[j as usize + 1] += 1;
         }
         for j in 0..self.ncols {
             ptr[j + 1] += ptr[j];
         }
         let mut fill = ptr.clone();
-        let mut col = vec![0usize; self.nnz()];
+        let mut col: Vec<Idx> = vec![0; self.nnz()];
         let mut val = vec![0.0; self.nnz()];
         for i in 0..self.nrows {
             let (c, v) = self.row(i);
             for (&j, &x) in c.iter().zip(v) {
-                col[fill[j]] = i;
+                let j = j as usize;
+                col[fill[j]] = i as Idx;
                 val[fill[j]] = x;
                 fill[j] += 1;
             }
@@ -208,7 +219,7 @@ impl CsrMatrix {
             ));
         }
         let n_chunks = self.nrows.div_ceil(ROW_CHUNK);
-        let parts: Vec<(Vec<usize>, Vec<usize>, Vec<f64>)> = (0..n_chunks)
+        let parts: Vec<(Vec<usize>, Vec<Idx>, Vec<f64>)> = (0..n_chunks)
             .into_par_iter()
             .map_init(
                 || (vec![usize::MAX; b.ncols], vec![0.0f64; b.ncols]),
@@ -217,26 +228,27 @@ impl CsrMatrix {
                     let mut lens = Vec::with_capacity(rows.len());
                     let mut cols = Vec::new();
                     let mut vals = Vec::new();
-                    let mut row_cols: Vec<usize> = Vec::new();
+                    let mut row_cols: Vec<Idx> = Vec::new();
                     for i in rows {
                         row_cols.clear();
                         let (ac, av) = self.row(i);
                         for (&k, &a) in ac.iter().zip(av) {
-                            let (bc, bv) = b.row(k);
+                            let (bc, bv) = b.row(k as usize);
                             for (&j, &x) in bc.iter().zip(bv) {
-                                if mark[j] != i {
-                                    mark[j] = i;
-                                    acc[j] = a * x;
+                                let ju = j as usize;
+                                if mark[ju] != i {
+                                    mark[ju] = i;
+                                    acc[ju] = a * x;
                                     row_cols.push(j);
                                 } else {
-                                    acc[j] += a * x;
+                                    acc[ju] += a * x;
                                 }
                             }
                         }
                         row_cols.sort_unstable();
                         lens.push(row_cols.len());
                         cols.extend_from_slice(&row_cols);
-                        vals.extend(row_cols.iter().map(|&j| acc[j]));
+                        vals.extend(row_cols.iter().map(|&j| acc[j as usize]));
                     }
                     (lens, cols, vals)
                 },
@@ -313,7 +325,7 @@ mod tests {
     fn product_transpose_and_checks() {
         let a = small();
         let at = a.transpose();
-        assert_eq!(at.row(1), (&[0usize, 1][..], &[1.0, 3.0][..]));
+        assert_eq!(at.row(1), (&[0 as Idx, 1][..], &[1.0, 3.0][..]));
         let aat = a.matmul(&at).unwrap(); // [[5, 3], [3, 25]]
         assert_eq!(aat.values(), &[5.0, 3.0, 3.0, 25.0]);
         assert_eq!(a.mul_vec(&[1.0, 1.0, 1.0]).unwrap(), vec![3.0, 7.0]);

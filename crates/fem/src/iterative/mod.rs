@@ -27,7 +27,7 @@ pub mod csr;
 use crate::solve::{zero_stiffness, FixedDofs};
 use crate::FemError;
 use amg::{AmgHierarchy, AmgSettings};
-use csr::{dot, norm, CsrMatrix};
+use csr::{dot, norm, CsrMatrix, Idx};
 use faer::sparse::SparseColMat;
 use serde::{Deserialize, Serialize};
 
@@ -516,7 +516,8 @@ impl IterativeSystem {
                     if ri[p] == d {
                         has_diag = kv[p] > 0.0;
                     }
-                    cols.push(r);
+                    // (a wrapped index for > 2³² dofs is refused by `CsrMatrix::new`)
+                    cols.push(r as Idx);
                     vals.push(kv[p]);
                 }
             }
@@ -532,7 +533,7 @@ impl IterativeSystem {
         let mut cols = Vec::new();
         let mut vals = Vec::new();
         for &c in &constrained {
-            cols.extend_from_slice(&ri[cp[c]..cp[c + 1]]);
+            cols.extend(ri[cp[c]..cp[c + 1]].iter().map(|&r| r as Idx));
             vals.extend_from_slice(&kv[cp[c]..cp[c + 1]]);
             ptr.push(cols.len());
         }
@@ -639,7 +640,7 @@ impl IterativeSystem {
             if uc != 0.0 {
                 let (cols, vals) = self.kc.row(jc);
                 for (&i, &v) in cols.iter().zip(vals) {
-                    kfc_uc[i] += v * uc;
+                    kfc_uc[i as usize] += v * uc;
                 }
             }
         }
@@ -667,7 +668,7 @@ impl IterativeSystem {
         let mut r = vec![0.0; self.n];
         for (jc, &c) in self.constrained.iter().enumerate() {
             let (cols, vals) = self.kc.row(jc);
-            let s: f64 = cols.iter().zip(vals).map(|(&i, &v)| v * u[i]).sum();
+            let s: f64 = cols.iter().zip(vals).map(|(&i, &v)| v * u[i as usize]).sum();
             r[c] = s - f[c];
         }
         Ok(r)
@@ -730,6 +731,7 @@ fn block_inverses(a: &CsrMatrix, blocks: &[usize], dim: usize) -> Result<Vec<f64
         for i in 0..m {
             let (c, v) = a.row(s + i);
             for (&j, &x) in c.iter().zip(v) {
+                let j = j as usize;
                 if (s..s + m).contains(&j) {
                     blk[(i, j - s)] = x;
                 }
