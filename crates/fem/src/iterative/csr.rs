@@ -63,7 +63,8 @@ impl CsrMatrix {
                 return Err(format!("row pointer decreases at row {i}"));
             }
             let c = &col[ptr[i]..ptr[i + 1]];
-            if c.windows(2).any(|w| w[0] >= w[1]) || c.last().is_some_and(|&j| j as usize >= ncols) {
+            if c.windows(2).any(|w| w[0] >= w[1]) || c.last().is_some_and(|&j| j as usize >= ncols)
+            {
                 return Err(format!(
                     "row {i}: column indices not ascending or out of range"
                 ));

@@ -668,7 +668,11 @@ impl IterativeSystem {
         let mut r = vec![0.0; self.n];
         for (jc, &c) in self.constrained.iter().enumerate() {
             let (cols, vals) = self.kc.row(jc);
-            let s: f64 = cols.iter().zip(vals).map(|(&i, &v)| v * u[i as usize]).sum();
+            let s: f64 = cols
+                .iter()
+                .zip(vals)
+                .map(|(&i, &v)| v * u[i as usize])
+                .sum();
             r[c] = s - f[c];
         }
         Ok(r)
