@@ -59,7 +59,8 @@ pub struct Condensed<const D: usize> {
     /// Number of condensed dofs `m`.
     pub m: usize,
     /// Largest diagonal entry of the Schur complement `S` (N/m): the stiffness scale. `S`
-    /// itself is not kept (it is applied from sparse data, [`Condensed::apply_schur`]).
+    /// itself is kept only up to [`DENSE_SCHUR_MAX`] condensed dofs (above, it is applied
+    /// from sparse data, [`Condensed::apply_schur`]).
     pub s_diag_max: f64,
     /// `M = (S + β N Nᵀ)⁻¹` (m × m), `S⁻¹` when not floating.
     pub minv: Mat<f64>,
@@ -80,6 +81,9 @@ pub struct Condensed<const D: usize> {
     k_ic: Option<SparseColMat<usize, f64>>,
     k_cc: SparseColMat<usize, f64>,
     load_i: Vec<f64>,
+    /// `S` itself (before the rigid-mode shift and the inversion), kept when `m ≤
+    /// DENSE_SCHUR_MAX`: the equilibrium check of every accepted state applies it.
+    s_dense: Option<Mat<f64>>,
     /// The full stiffness (kept for residual checks).
     pub stiffness: SparseColMat<usize, f64>,
     /// Reference load (full).
@@ -87,6 +91,13 @@ pub struct Condensed<const D: usize> {
     /// All node positions.
     pub positions: Vec<SVector<f64, D>>,
 }
+
+/// Up to this many condensed dofs the Schur complement `S` is kept as a dense matrix (at most
+/// 72 MB; `M` is as large): the engine checks the equilibrium `S u = λ f̂ + β e + R` of every
+/// accepted state, and `S u` from sparse data costs a solve with the interior factor — on a
+/// 51k-tet orange with 733 candidates (m = 2 199) that was 16 % of a whole pickup, the dense
+/// product ~10× less work. Above the limit memory wins and `S u` stays sparse.
+pub const DENSE_SCHUR_MAX: usize = 3000;
 
 /// `y += α A v` for a sparse `A` (column-compressed).
 fn sp_mul_add(a: &SparseColMat<usize, f64>, v: &[f64], alpha: f64, y: &mut [f64]) {
@@ -425,6 +436,7 @@ impl<const D: usize> ElasticBody<D> {
             Mat::<f64>::zeros(m, 0)
         };
         let s_diag_max = (0..m).fold(0.0f64, |a, i| a.max(s[(i, i)].abs()));
+        let s_dense = (m <= DENSE_SCHUR_MAX).then(|| s.clone());
         if floating {
             // S + β N Nᵀ (β = tr S / m), a rank-r update in place.
             let beta = ((0..m).map(|i| s[(i, i)]).sum::<f64>() / m as f64).max(1e-300);
@@ -467,6 +479,7 @@ impl<const D: usize> ElasticBody<D> {
             k_ic,
             k_cc,
             load_i,
+            s_dense,
             stiffness: self.stiffness.clone(),
             load: self.load.clone(),
             positions: self.positions.clone(),
@@ -521,9 +534,26 @@ fn invert_spd_in_place(mut a: Mat<f64>) -> Result<Mat<f64>, String> {
 }
 
 impl<const D: usize> Condensed<D> {
-    /// `S v` for a condensed vector `v`: `K_cc v − K_ci K_ii⁻¹ K_ic v` (one sparse solve;
-    /// `S` is never formed as a kept matrix).
+    /// `S v` for a condensed vector `v`: the kept dense `S` (up to [`DENSE_SCHUR_MAX`]
+    /// condensed dofs), else [`Condensed::apply_schur_sparse`].
     pub fn apply_schur(&self, v: &[f64]) -> Vec<f64> {
+        let Some(s) = &self.s_dense else {
+            return self.apply_schur_sparse(v);
+        };
+        let mut out = vec![0.0; self.m];
+        for (j, &vj) in v.iter().enumerate() {
+            if vj != 0.0 {
+                for (o, sij) in out.iter_mut().zip(s.col_as_slice(j)) {
+                    *o += sij * vj;
+                }
+            }
+        }
+        out
+    }
+
+    /// `S v` from sparse data, `K_cc v − K_ci K_ii⁻¹ K_ic v` (one solve with the interior
+    /// factor), whatever the size.
+    pub fn apply_schur_sparse(&self, v: &[f64]) -> Vec<f64> {
         let mut out = vec![0.0; self.m];
         sp_mul_add(&self.k_cc, v, 1.0, &mut out);
         if let (Some(llt), Some(kic)) = (&self.llt, &self.k_ic) {

@@ -66,17 +66,25 @@ fn pinned_block_condenses_to_the_brute_force_schur_complement() {
     assert!(!c.floating);
     let (s, cdofs, idofs) = brute(&body, &c);
     let m = c.m;
-    // S column by column from sparse data.
-    let mut s_app = DMatrix::<f64>::zeros(m, m);
-    for j in 0..m {
-        let mut e = vec![0.0; m];
-        e[j] = 1.0;
-        let col = c.apply_schur(&e);
-        for i in 0..m {
-            s_app[(i, j)] = col[i];
+    // S column by column, from the kept dense S (m is small) and from sparse data.
+    assert!(m <= softgrasp_contact::condense::DENSE_SCHUR_MAX);
+    for sparse in [false, true] {
+        let mut s_app = DMatrix::<f64>::zeros(m, m);
+        for j in 0..m {
+            let mut e = vec![0.0; m];
+            e[j] = 1.0;
+            let col = if sparse {
+                c.apply_schur_sparse(&e)
+            } else {
+                c.apply_schur(&e)
+            };
+            for i in 0..m {
+                s_app[(i, j)] = col[i];
+            }
         }
+        let err = rel_max(&s_app, &s);
+        assert!(err < 1e-12, "S (sparse: {sparse}): {err:e}");
     }
-    assert!(rel_max(&s_app, &s) < 1e-12, "S: {:e}", rel_max(&s_app, &s));
     let smax = (0..m).fold(0.0f64, |a, i| a.max(s[(i, i)].abs()));
     assert!((c.s_diag_max - smax).abs() <= 1e-12 * smax);
     // M = S⁻¹.
