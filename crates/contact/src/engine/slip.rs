@@ -124,7 +124,7 @@ impl<const D: usize> Engine<D> {
             let sol = self.solve(st, &rows, &slip_rhs(&rows, st, base, stage), ws)?;
             return Ok((sol, 0.0));
         }
-        let eq = SlipEquations::new(self, st, base, geom, dir_nodes, omega_nodes, stage);
+        let eq = SlipEquations::new(self, st, base, geom, dir_nodes, omega_nodes, stage, ws);
         let mut x = eq.start(ws)?;
         let start: Vec<Option<SlipGeom<D>>> = geom.to_vec();
         let x_start = x.clone();
@@ -180,6 +180,7 @@ fn slip_rhs<const D: usize>(
 impl<'a, const D: usize> SlipEquations<'a, D> {
     /// The fixed data of a solve with the directions `geom` at its start (`dir_nodes` not
     /// empty).
+    #[allow(clippy::too_many_arguments)]
     fn new(
         eng: &'a Engine<D>,
         st: &'a State<D>,
@@ -188,6 +189,7 @@ impl<'a, const D: usize> SlipEquations<'a, D> {
         dir_nodes: &'a [usize],
         omega_nodes: &'a [usize],
         stage: &'a Stage<D>,
+        ws: &mut Workspace,
     ) -> Self {
         let rows0 = eng.slip_rows(st, geom, omega_nodes, stage);
         let nc = rows0.len();
@@ -223,7 +225,7 @@ impl<'a, const D: usize> SlipEquations<'a, D> {
                 }
             }
         }
-        let a0 = eng.saddle_matrix(&rows0);
+        let a0 = eng.saddle_matrix(&rows0, ws);
         let minv = &eng.body.minv;
         let dof = &eng.body.dof;
         let block = |a: usize, b: usize| -> Blk<D> {

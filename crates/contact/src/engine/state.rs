@@ -374,4 +374,17 @@ pub(crate) struct Workspace {
     pub(crate) stick_factor: Option<(Vec<usize>, faer::Mat<f64>)>,
     /// Trace lines of the stage so far (with `Settings::trace`).
     pub(crate) trace: Vec<String>,
+    /// The last saddle matrix assembled, for reuse by the next ([`SaddleCache`]).
+    pub(crate) saddle: Option<SaddleCache>,
+}
+
+/// The last saddle matrix `[G M H, G N; Nᵀ H, 0]` with the `(node, g)` of each row and the
+/// `(node, h)` of each column it was built from: an entry `gᵢᵀ M_{aᵢ aⱼ} hⱼ` depends on those
+/// only, so the next matrix copies every entry whose row and column are both unchanged — in
+/// a corrector's iterations and the correctors of one segment only the slip rows and columns
+/// move (their normals and slip directions), the stick block stays. Keys are the exact bits.
+pub(crate) struct SaddleCache {
+    pub(crate) rows: std::collections::HashMap<(usize, [u64; 3]), usize>,
+    pub(crate) cols: std::collections::HashMap<(usize, [u64; 3]), usize>,
+    pub(crate) matrix: faer::Mat<f64>,
 }
