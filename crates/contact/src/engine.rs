@@ -101,6 +101,14 @@ struct Rhs {
     beta: f64,
 }
 
+/// Internal: the load part of a saddle right-hand side ([`Engine::ext_load`]).
+struct ExtLoad {
+    /// `M F_ext`.
+    ul: Vec<f64>,
+    /// `−Nᵀ F_ext`.
+    nb: Vec<f64>,
+}
+
 /// Internal: the solution of a saddle system.
 struct Sol<const D: usize> {
     u: Vec<f64>,
@@ -485,6 +493,19 @@ impl<const D: usize> Engine<D> {
             param: st.param,
             motion: self.free_motion(st, stage),
         }
+    }
+
+    /// `st` with the stage's drives advanced by `h`: the parameter, the load factors and the
+    /// obstacle offsets (displacements and contacts as they are, for a corrector to fix).
+    fn advanced(&self, st: &State<D>, stage: &Stage<D>, h: f64) -> State<D> {
+        let mut s1 = st.clone();
+        s1.param = st.param + h;
+        s1.lambda = st.lambda + h * stage.load_rate;
+        s1.extra_factor = st.extra_factor + h * stage.extra_rate;
+        for k in 0..self.obstacles.len() {
+            s1.offsets[k] = st.offsets[k] + self.vel(stage, k) * h;
+        }
+        s1
     }
 
     fn vel(&self, stage: &Stage<D>, k: usize) -> SVector<f64, D> {

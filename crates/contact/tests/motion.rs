@@ -5,7 +5,7 @@
 mod support;
 
 use softgrasp_contact::{ElasticBody, Obstacle, RigidMotion, Shape, Stage, Status, Would};
-use support::{assert_invariants, engine, v3};
+use support::{assert_invariants, engine, spring_triplets, v3};
 
 /// A rigid spring tetrahedron (six edge springs, 500 N/m): nodes 0 and 1 on the x axis,
 /// 3 cm apart, the other two off it; each node carries `w` along −z per unit load factor.
@@ -16,22 +16,8 @@ fn spring_tet(w: f64) -> ElasticBody<3> {
         v3(0.015, 0.02, -0.01),
         v3(0.012, -0.01, -0.015),
     ];
-    let k = 500.0;
-    let mut trip = Vec::new();
-    for i in 0..4 {
-        for j in i + 1..4 {
-            let e = (x[j] - x[i]).normalize();
-            for a in 0..3 {
-                for b in 0..3 {
-                    let v = k * e[a] * e[b];
-                    trip.push((3 * i + a, 3 * i + b, v));
-                    trip.push((3 * j + a, 3 * j + b, v));
-                    trip.push((3 * i + a, 3 * j + b, -v));
-                    trip.push((3 * j + a, 3 * i + b, -v));
-                }
-            }
-        }
-    }
+    let edges = [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)];
+    let trip = spring_triplets(&x, &edges, 500.0);
     let mut load = vec![0.0; 12];
     for i in 0..4 {
         load[3 * i + 2] = -w;

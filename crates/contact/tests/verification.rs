@@ -74,20 +74,7 @@ fn floating_block_settles_with_table_force_equal_to_weight() {
 fn triangle_on_incline(theta: f64, mu: f64) -> Status {
     use softgrasp_contact::ElasticBody;
     let x = [v3(0.0, 0.0, 0.0), v3(0.03, 0.0, 0.0), v3(0.01, 0.025, 0.0)];
-    let mut trip = Vec::new();
-    let k = 500.0;
-    for (i, j) in [(0, 1), (1, 2), (0, 2)] {
-        let e = (x[j] - x[i]).normalize();
-        for a in 0..3 {
-            for b in 0..3 {
-                let v = k * e[a] * e[b];
-                trip.push((3 * i + a, 3 * i + b, v));
-                trip.push((3 * j + a, 3 * j + b, v));
-                trip.push((3 * i + a, 3 * j + b, -v));
-                trip.push((3 * j + a, 3 * i + b, -v));
-            }
-        }
-    }
+    let trip = spring_triplets(&x, &[(0, 1), (1, 2), (0, 2)], 500.0);
     let w = 0.1;
     let mut load = vec![0.0; 9];
     for i in 0..3 {

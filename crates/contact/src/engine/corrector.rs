@@ -19,13 +19,7 @@ impl<const D: usize> Engine<D> {
         guess: Option<(&State<D>, &State<D>, f64)>,
         ws: &mut Workspace,
     ) -> Option<State<D>> {
-        let mut s1 = st.clone();
-        s1.param = st.param + h;
-        s1.lambda = st.lambda + h * stage.load_rate;
-        s1.extra_factor = st.extra_factor + h * stage.extra_rate;
-        for k in 0..self.obstacles.len() {
-            s1.offsets[k] = st.offsets[k] + self.vel(stage, k) * h;
-        }
+        let mut s1 = self.advanced(st, stage, h);
         match guess {
             None => {
                 for (k, v) in s1.u.iter_mut().enumerate() {

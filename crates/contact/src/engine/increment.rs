@@ -153,13 +153,7 @@ impl<const D: usize> Engine<D> {
     ) -> Result<Increment<D>, Stall> {
         let m = self.body.m;
         let nr = self.body.n_modes();
-        let mut target = s0.clone();
-        target.param = s0.param + h;
-        target.lambda = s0.lambda + h * stage.load_rate;
-        target.extra_factor = s0.extra_factor + h * stage.extra_rate;
-        for k in 0..self.obstacles.len() {
-            target.offsets[k] = s0.offsets[k] + self.vel(stage, k) * h;
-        }
+        let mut target = self.advanced(s0, stage, h);
         // External load and its displacement M F_ext.
         let me = self.minv_vec(&s0.extra_load);
         let f_ext: Vec<f64> = (0..m)

@@ -213,10 +213,14 @@ impl<const D: usize> Engine<D> {
         rows: &[Row<D>],
         rhs: &Rhs,
     ) -> (Vec<f64>, Vec<f64>) {
-        let nr = self.body.n_modes();
-        let nc = rows.len();
+        let ext = self.ext_load(st, rhs.lam, rhs.beta);
+        (self.saddle_rhs_ext(rows, &rhs.targets, &ext), ext.ul)
+    }
+
+    /// The parts of the right-hand side that depend on the load factors only, not on the
+    /// rows: `M F_ext` (O(m²) with an extra load) and `−Nᵀ F_ext`.
+    pub(super) fn ext_load(&self, st: &State<D>, lam: f64, beta: f64) -> ExtLoad {
         let m = self.body.m;
-        let (lam, beta) = (rhs.lam, rhs.beta);
         let me = if beta != 0.0 {
             self.minv_vec(&st.extra_load)
         } else {
@@ -225,19 +229,32 @@ impl<const D: usize> Engine<D> {
         let ul: Vec<f64> = (0..m)
             .map(|k| lam * self.body.minv_fhat[k] + beta * me[k])
             .collect();
-        let mut b = vec![0.0; nc + nr];
-        for (i, ri) in rows.iter().enumerate() {
-            b[i] = rhs.targets[i] - ri.g.dot(&self.node_u(&ul, ri.a));
-        }
         let modes = &self.body.modes;
-        for q in 0..nr {
-            let mut acc = 0.0;
-            for k in 0..m {
-                acc += modes[(k, q)] * (lam * self.body.fhat[k] + beta * st.extra_load[k]);
-            }
-            b[nc + q] = -acc;
+        let nb = (0..self.body.n_modes())
+            .map(|q| {
+                let mut acc = 0.0;
+                for k in 0..m {
+                    acc += modes[(k, q)] * (lam * self.body.fhat[k] + beta * st.extra_load[k]);
+                }
+                -acc
+            })
+            .collect();
+        ExtLoad { ul, nb }
+    }
+
+    /// The right-hand side `(targets − G M F_ext, −Nᵀ F_ext)` of `rows` from [`ExtLoad`].
+    pub(super) fn saddle_rhs_ext(
+        &self,
+        rows: &[Row<D>],
+        targets: &[f64],
+        ext: &ExtLoad,
+    ) -> Vec<f64> {
+        let mut b = Vec::with_capacity(rows.len() + ext.nb.len());
+        for (ri, t) in rows.iter().zip(targets) {
+            b.push(t - ri.g.dot(&self.node_u(&ext.ul, ri.a)));
         }
-        (b, ul)
+        b.extend_from_slice(&ext.nb);
+        b
     }
 
     /// Displacement and forces from the saddle unknowns `x` (row multipliers, then mode

@@ -59,6 +59,8 @@ struct SlipEquations<'a, const D: usize> {
     gb: Vec<Vec<SVector<f64, D>>>,
     /// The rigid modes at each direction node.
     nvec: Vec<Vec<SVector<f64, D>>>,
+    /// The load part of the right-hand side (fixed for the solve: the load factors are).
+    ext: ExtLoad,
 }
 
 impl<const D: usize> Engine<D> {
@@ -149,8 +151,7 @@ impl<const D: usize> Engine<D> {
             }
         }
         let rows = eq.rows(geom);
-        let (_, ul) = self.saddle_rhs(st, &rows, &eq.rhs(&rows));
-        let sol = self.saddle_solution(st, &rows, &x, &ul)?;
+        let sol = self.saddle_solution(st, &rows, &x, &eq.ext.ul)?;
         Ok((sol, last_step))
     }
 }
@@ -265,7 +266,10 @@ impl<'a, const D: usize> SlipEquations<'a, D> {
                     .collect()
             })
             .collect();
+        let r0 = slip_rhs(&rows0, st, base, stage);
+        let ext = eng.ext_load(st, r0.lam, r0.beta);
         SlipEquations {
+            ext,
             eng,
             st,
             base,
@@ -337,7 +341,7 @@ impl<'a, const D: usize> SlipEquations<'a, D> {
             Ok(x0)
         } else {
             ws.solves += 1;
-            let (b, _) = eng.saddle_rhs(st, &self.rows0, &self.rhs(&self.rows0));
+            let b = eng.saddle_rhs_ext(&self.rows0, &self.rhs(&self.rows0).targets, &self.ext);
             Ok(eng.solve_system(ws, &self.a0, &b, true, &self.rows0)?.0)
         }
     }
@@ -375,7 +379,8 @@ impl<'a, const D: usize> SlipEquations<'a, D> {
                 jac[(nc + q, n + j)] = xj * self.nvec[j][q].dot(&hp);
             }
         }
-        let (b, ul) = eng.saddle_rhs(st, &rows, &self.rhs(&rows));
+        let b = eng.saddle_rhs_ext(&rows, &self.rhs(&rows).targets, &self.ext);
+        let ul = &self.ext.ul;
         // r = A x − b column by column (contiguous), with the size of its terms.
         let mut r: Vec<f64> = b.iter().map(|v| -v).collect();
         r.resize(n + nd, 0.0);
@@ -398,7 +403,7 @@ impl<'a, const D: usize> SlipEquations<'a, D> {
             let g = geom[ai].as_ref().expect("slip");
             let tp = perp(&g.n, &g.tau);
             // u_i = ul_i + Σ_r M_{i r} h_r x_r + N_i α; the row of τ⊥ᵀ u_i in x.
-            let mut u_i = eng.node_u(&ul, ai);
+            let mut u_i = eng.node_u(ul, ai);
             for (rr, (row, blk)) in rows.iter().zip(&self.mb[i]).enumerate() {
                 let v = blk * row.h;
                 jac[(n + i, rr)] = tp.dot(&v);

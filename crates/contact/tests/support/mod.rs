@@ -44,6 +44,29 @@ pub fn body_from_mesh(
     }
 }
 
+/// The stiffness triplets of axial springs of stiffness `k` (N/m) along `edges` between the
+/// nodes at `x` (3 dofs per node, node-major).
+pub fn spring_triplets(
+    x: &[SVector<f64, 3>],
+    edges: &[(usize, usize)],
+    k: f64,
+) -> Vec<(usize, usize, f64)> {
+    let mut trip = Vec::new();
+    for &(i, j) in edges {
+        let e = (x[j] - x[i]).normalize();
+        for a in 0..3 {
+            for b in 0..3 {
+                let v = k * e[a] * e[b];
+                trip.push((3 * i + a, 3 * i + b, v));
+                trip.push((3 * j + a, 3 * j + b, v));
+                trip.push((3 * i + a, 3 * j + b, -v));
+                trip.push((3 * j + a, 3 * i + b, -v));
+            }
+        }
+    }
+    trip
+}
+
 pub fn v3(x: f64, y: f64, z: f64) -> SVector<f64, 3> {
     Vector3::new(x, y, z)
 }
