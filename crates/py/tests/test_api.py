@@ -1,5 +1,6 @@
 """Arrays, errors, parallel batches, the GIL and Ctrl-C."""
 import _thread
+import signal
 import threading
 import time
 
@@ -165,32 +166,20 @@ def test_the_gil_is_released_during_a_solve():
 
 
 def test_ctrl_c_stops_a_pickup():
-    # Ctrl-C from another thread, 50 ms in and then every 20 ms until the call returns (one
-    # CI run saw a single interrupt go unnoticed by a 0.3 s pickup; not reproduced in 66 runs
-    # here, with and without load): the pickup must stop with KeyboardInterrupt, soon.
-    done = threading.Event()
-
-    def interrupter():
-        if done.wait(0.05):
-            return
-        while not done.is_set():
-            _thread.interrupt_main()
-            done.wait(0.02)
-
-    thread = threading.Thread(target=interrupter)
-    t0 = time.perf_counter()
-    thread.start()
+    # Python's own SIGINT handler, whatever the parent left: a shell without job control
+    # starts background commands with SIGINT ignored, Python then installs no handler, and
+    # `interrupt_main` does nothing (that is how `nohup .ci/run &` failed this test).
+    old = signal.signal(signal.SIGINT, signal.default_int_handler)
+    timer = threading.Timer(0.05, _thread.interrupt_main)
     try:
+        t0 = time.perf_counter()
+        timer.start()
         with pytest.raises(KeyboardInterrupt):
-            sg.pickup("orange", step=1e-4)
+            sg.pickup("orange", step=2e-4)
         assert time.perf_counter() - t0 < 5.0
     finally:
-        done.set()
-        thread.join()
-        try:
-            time.sleep(0.05)  # an interrupt already on its way lands here, not in the next test
-        except KeyboardInterrupt:
-            pass
+        timer.cancel()
+        signal.signal(signal.SIGINT, old)
 
 
 def test_progress_callback_sees_every_stage_and_can_stop_the_run():
