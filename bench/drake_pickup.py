@@ -44,23 +44,12 @@ import sys
 import tempfile
 import time
 
+from peer_venv import ensure_venv
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
 VENV = os.path.join(HERE, ".venv-drake")
 G = 9.8  # softgrasp's gravity (weight 1.868 N = rho * V * 9.8 for the orange)
-
-
-def ensure_venv():
-    py = os.path.join(VENV, "bin", "python3")
-    if os.path.abspath(sys.prefix) == os.path.abspath(VENV):
-        return
-    if not os.path.exists(py):
-        subprocess.check_call([sys.executable, "-m", "venv", VENV])
-    # Install on first use, and again if an earlier install was cut short.
-    if subprocess.call([py, "-c", "import pydrake.multibody.plant, numpy"],
-                       stderr=subprocess.DEVNULL) != 0:
-        subprocess.check_call([py, "-m", "pip", "install", "-q", "drake", "numpy"])
-    os.execv(py, [py] + sys.argv)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -392,7 +381,7 @@ def fmt_depth(d):
 
 
 def main():
-    ensure_venv()
+    ensure_venv(VENV, ["drake", "numpy"], "pydrake.multibody.plant, numpy")
     import numpy as np
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])

@@ -21,18 +21,10 @@ import subprocess
 import sys
 import time
 
+from peer_venv import ensure_venv
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 VENV = os.path.join(HERE, ".venv-gmsh")
-
-
-def ensure_venv():
-    py = os.path.join(VENV, "bin", "python3")
-    if os.path.abspath(sys.prefix) == os.path.abspath(VENV):
-        return
-    if not os.path.exists(py):
-        subprocess.check_call([sys.executable, "-m", "venv", VENV])
-        subprocess.check_call([py, "-m", "pip", "install", "-q", "gmsh"])
-    os.execv(py, [py] + sys.argv)
 
 
 def mesh(shape, h, path):
@@ -96,5 +88,5 @@ def main():
 
 
 if __name__ == "__main__":
-    ensure_venv()
+    ensure_venv(VENV, ["gmsh"], "gmsh")
     main()

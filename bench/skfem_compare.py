@@ -31,18 +31,10 @@ import sys
 import tempfile
 import time
 
+from peer_venv import ensure_venv
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 VENV = os.path.join(HERE, ".venv")
-
-
-def ensure_venv():
-    py = os.path.join(VENV, "bin", "python3")
-    if os.path.abspath(sys.prefix) == os.path.abspath(VENV):
-        return
-    if not os.path.exists(py):
-        subprocess.check_call([sys.executable, "-m", "venv", VENV])
-    subprocess.check_call([py, "-m", "pip", "install", "-q", "scikit-fem", "scipy", "numpy"])
-    os.execv(py, [py] + sys.argv)
 
 
 def kuhn_box(l, n):
@@ -164,5 +156,5 @@ def main():
 
 if __name__ == "__main__":
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-    ensure_venv()
+    ensure_venv(VENV, ["scikit-fem", "scipy", "numpy"], "skfem, scipy, numpy")
     main()
