@@ -529,23 +529,27 @@ fn write_outputs(dir: &Path, setup: &PickupSetup, res: &PickupResult) -> anyhow:
         (&force, "finger_force"),
         (&counts, "contacts"),
     ] {
-        for ext in ["png", "svg"] {
-            let p = dir.join(format!("{stem}.{ext}"));
-            plot.write(&p)
-                .with_context(|| format!("writing {}", p.display()))?;
-            files += 1;
-        }
+        files += write_png_svg(dir, stem, |p| plot.write(p))?;
     }
     if let Some(plot) = margins_plot(setup, res) {
-        for ext in ["png", "svg"] {
-            let p = dir.join(format!("margins.{ext}"));
-            plot.write(&p)
-                .with_context(|| format!("writing {}", p.display()))?;
-            files += 1;
-        }
+        files += write_png_svg(dir, "margins", |p| plot.write(p))?;
     }
     files += write_picture(dir, setup, res)?;
     Ok(files)
+}
+
+/// Writes `DIR/STEM.png` and `DIR/STEM.svg` with `write` (which picks the format from the
+/// extension); returns the number of files written.
+fn write_png_svg(
+    dir: &Path,
+    stem: &str,
+    write: impl Fn(&Path) -> Result<(), softgrasp::report::ReportError>,
+) -> anyhow::Result<usize> {
+    for ext in ["png", "svg"] {
+        let p = dir.join(format!("{stem}.{ext}"));
+        write(&p).with_context(|| format!("writing {}", p.display()))?;
+    }
+    Ok(2)
 }
 
 /// The grasp margins as bars: the forces in object weights W, the twists divided by W·r_g
