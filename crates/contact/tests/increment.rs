@@ -358,23 +358,17 @@ fn the_same_block_at_three_scales_has_the_same_events() {
     assert!(!same(&base, &abs), "{:?}", abs.0);
 }
 
-/// Open breakdown (pickup sweep v7, orange preset at a 9.9 mm edge, μ = 0.1, R = 5 mm, 5th
-/// squeeze step): the stage ends in `CorrectorFailed` at t = 1.00242 after 92 events, 44 of
-/// them stick → slip and 39 slip → stick — the C ↔ D cycle of issue #11 that simultaneous
-/// mode determination is to remove. Kept as the corpus's first open case (~15 s); run with
-/// `cargo test --release -p softgrasp-contact --test increment -- --ignored`.
+/// Breakdown of the pickup sweep v7 (orange preset at a 9.9 mm edge, μ = 0.1, R = 5 mm, 5th
+/// squeeze step): the stage ended in `CorrectorFailed` at t = 1.00242 after 92 events, 44 of
+/// them stick → slip and 39 slip → stick — the C ↔ D cycle of issue #11 — because every
+/// increment's Alart–Curnier Newton stalled at a local minimum of its merit function (1e-2 of
+/// the force scale, every length and augmentation tried). From the Tresca fixed point's
+/// convex start it converges: the squeeze completes.
 #[test]
-#[ignore = "open breakdown of issue #11: fails until the stick/slip cycle is resolved"]
-fn orange_squeeze_stick_slip_cycle_ends_physically() {
+fn orange_squeeze_stick_slip_cycle_now_completes() {
     let r = replay("orange_squeeze_stick_slip_cycle.json");
     let last = r.stages.last().unwrap();
-    assert!(
-        !matches!(
-            last.status,
-            Status::CorrectorFailed { .. } | Status::ModeSearchFailed { .. }
-        ),
-        "{:?}",
-        last.status
-    );
+    assert_eq!(last.status, Status::Completed, "{:?}", last.status);
+    assert!(last.increments >= 1, "the increments are what carry it");
     assert_invariants(&r.worst, "orange squeeze");
 }

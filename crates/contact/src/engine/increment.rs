@@ -33,6 +33,8 @@
 use super::*;
 use nalgebra::SMatrix;
 
+mod tresca;
+
 /// One contact node of an increment: candidate, obstacle, and the start of its relative path.
 struct Node<const D: usize> {
     a: usize,
@@ -81,6 +83,17 @@ pub(super) enum Stall {
 pub(super) struct Increment<const D: usize> {
     pub state: State<D>,
     pub events: Vec<Event>,
+}
+
+/// The data of one increment (see [`Engine::increment_setup`]).
+struct Setup<const D: usize> {
+    target: State<D>,
+    u_ext: Vec<f64>,
+    f_ext: Vec<f64>,
+    fs: f64,
+    nodes: Vec<Node<D>>,
+    in_set: Vec<bool>,
+    z: Vec<f64>,
 }
 
 impl<const D: usize> Engine<D> {
@@ -151,73 +164,16 @@ impl<const D: usize> Engine<D> {
         h: f64,
         ws: &mut Workspace,
     ) -> Result<Increment<D>, Stall> {
-        let m = self.body.m;
-        let nr = self.body.n_modes();
-        let mut target = self.advanced(s0, stage, h);
-        // External load and its displacement M F_ext.
-        let me = self.minv_vec(&s0.extra_load);
-        let f_ext: Vec<f64> = (0..m)
-            .map(|p| target.lambda * self.body.fhat[p] + target.extra_factor * s0.extra_load[p])
-            .collect();
-        let u_ext: Vec<f64> = (0..m)
-            .map(|p| target.lambda * self.body.minv_fhat[p] + target.extra_factor * me[p])
-            .collect();
-        let mut fs = self.force_scale(s0);
-        for v in &f_ext {
-            fs = fs.max(v.abs());
-        }
-        // Contact nodes: the active ones and the free ones within reach of an obstacle.
-        let mut reach: f64 = 1e-4 * self.length_scale;
-        for k in 0..self.obstacles.len() {
-            reach = reach.max(4.0 * (self.vel(stage, k) * h).norm());
-        }
-        let mut nodes: Vec<Node<D>> = Vec::new();
-        let mut in_set = vec![false; s0.contacts.len()];
-        let node_c = |a: usize| {
-            let mut tr = 0.0;
-            let mut nd = 0;
-            for p in self.body.dof[a].iter().flatten() {
-                tr += self.body.minv[(*p, *p)];
-                nd += 1;
-            }
-            nd.max(1) as f64 / tr.max(1e-300)
-        };
-        for (a, c) in s0.contacts.iter().enumerate() {
-            let k = match c.mode.obstacle() {
-                Some(k) => Some(k),
-                None => self.nearest_obstacle(&target, &self.position(s0, a), reach),
-            };
-            if let Some(k) = k {
-                in_set[a] = true;
-                let x = self.position(s0, a);
-                let touching = self.obstacles[k]
-                    .gap(&x, &target.offsets[k])
-                    .is_some_and(|g| g <= 10.0 * self.gap_tol);
-                let guess = match c.mode {
-                    Mode::Stick { .. } => Branch::Stick,
-                    Mode::Slip { .. } => Branch::Slip,
-                    Mode::Free if touching && self.obstacles[k].friction > 0.0 => Branch::Stick,
-                    Mode::Free if touching => Branch::Slip,
-                    Mode::Free => Branch::Free,
-                };
-                nodes.push(Node {
-                    a,
-                    k,
-                    rel0: x - s0.offsets[k],
-                    c: node_c(a),
-                    guess,
-                });
-            }
-        }
-        // Unknowns: the forces of the contact nodes, then the rigid amplitudes.
-        let mut z: Vec<f64> = Vec::new();
-        for nd in &nodes {
-            z.extend(s0.contacts[nd.a].force.iter());
-        }
-        // α of the start: u = M F + N α with Nᵀ M F = 0 for an equilibrated F (N orthonormal).
-        for q in 0..nr {
-            z.push((0..m).map(|p| self.body.modes[(p, q)] * s0.u[p]).sum());
-        }
+        let Setup {
+            mut target,
+            u_ext,
+            f_ext,
+            fs,
+            mut nodes,
+            mut in_set,
+            mut z,
+        } = self.increment_setup(s0, stage, h);
+        let node_c = |a: usize| self.node_stiffness(a);
         let mut first_stall: Option<Stall> = None;
         for _round in 0..6 {
             // The solution set of the Alart–Curnier equations does not depend on the
@@ -225,16 +181,19 @@ impl<const D: usize> Engine<D> {
             // ten times larger and smaller.
             let z_start = z.clone();
             let mut outcome = Err(Stall::Diverged);
-            for cf in [1.0, 10.0, 0.1] {
+            // Where the Newton stalls from the start state, it starts again from the Tresca
+            // fixed point (a convex start, module `tresca`), then at other augmentations.
+            for (cf, convex) in [(1.0, false), (1.0, true), (10.0, false), (0.1, false)] {
                 for nd in nodes.iter_mut() {
                     nd.c = cf * node_c(nd.a);
                 }
                 z.clone_from(&z_start);
-                outcome = self.increment_newton(&nodes, &mut z, &u_ext, &f_ext, &target, fs, ws);
+                outcome =
+                    self.increment_newton(&nodes, &mut z, &u_ext, &f_ext, &target, fs, convex, ws);
                 if outcome.is_ok() {
                     break;
                 }
-                if cf == 1.0 {
+                if cf == 1.0 && !convex {
                     first_stall = outcome.as_ref().err().copied();
                 }
             }
@@ -358,6 +317,108 @@ impl<const D: usize> Engine<D> {
             });
         }
         Err(Stall::Diverged)
+    }
+
+    /// The data of an increment of length `h` from `s0`: the target state (drives advanced),
+    /// the external load and its displacement, the force scale, the contact nodes (the active
+    /// ones and the free ones within reach of an obstacle) and the start of the unknowns (the
+    /// start state's forces and rigid amplitudes).
+    fn increment_setup(&self, s0: &State<D>, stage: &Stage<D>, h: f64) -> Setup<D> {
+        let m = self.body.m;
+        let nr = self.body.n_modes();
+        let target = self.advanced(s0, stage, h);
+        // External load and its displacement M F_ext.
+        let me = self.minv_vec(&s0.extra_load);
+        let f_ext: Vec<f64> = (0..m)
+            .map(|p| target.lambda * self.body.fhat[p] + target.extra_factor * s0.extra_load[p])
+            .collect();
+        let u_ext: Vec<f64> = (0..m)
+            .map(|p| target.lambda * self.body.minv_fhat[p] + target.extra_factor * me[p])
+            .collect();
+        let mut fs = self.force_scale(s0);
+        for v in &f_ext {
+            fs = fs.max(v.abs());
+        }
+        let mut reach: f64 = 1e-4 * self.length_scale;
+        for k in 0..self.obstacles.len() {
+            reach = reach.max(4.0 * (self.vel(stage, k) * h).norm());
+        }
+        let mut nodes: Vec<Node<D>> = Vec::new();
+        let mut in_set = vec![false; s0.contacts.len()];
+        for (a, c) in s0.contacts.iter().enumerate() {
+            let k = match c.mode.obstacle() {
+                Some(k) => Some(k),
+                None => self.nearest_obstacle(&target, &self.position(s0, a), reach),
+            };
+            if let Some(k) = k {
+                in_set[a] = true;
+                let x = self.position(s0, a);
+                let touching = self.obstacles[k]
+                    .gap(&x, &target.offsets[k])
+                    .is_some_and(|g| g <= 10.0 * self.gap_tol);
+                let guess = match c.mode {
+                    Mode::Stick { .. } => Branch::Stick,
+                    Mode::Slip { .. } => Branch::Slip,
+                    Mode::Free if touching && self.obstacles[k].friction > 0.0 => Branch::Stick,
+                    Mode::Free if touching => Branch::Slip,
+                    Mode::Free => Branch::Free,
+                };
+                nodes.push(Node {
+                    a,
+                    k,
+                    rel0: x - s0.offsets[k],
+                    c: self.node_stiffness(a),
+                    guess,
+                });
+            }
+        }
+        // Unknowns: the forces of the contact nodes, then the rigid amplitudes.
+        let mut z: Vec<f64> = Vec::new();
+        for nd in &nodes {
+            z.extend(s0.contacts[nd.a].force.iter());
+        }
+        // α of the start: u = M F + N α with Nᵀ M F = 0 for an equilibrated F (N orthonormal).
+        for q in 0..nr {
+            z.push((0..m).map(|p| self.body.modes[(p, q)] * s0.u[p]).sum());
+        }
+        Setup {
+            target,
+            u_ext,
+            f_ext,
+            fs,
+            nodes,
+            in_set,
+            z,
+        }
+    }
+
+    /// Augmentation stiffness of candidate `a`: its dofs over the trace of its compliance
+    /// block (N/m).
+    fn node_stiffness(&self, a: usize) -> f64 {
+        let mut tr = 0.0;
+        let mut nd = 0;
+        for p in self.body.dof[a].iter().flatten() {
+            tr += self.body.minv[(*p, *p)];
+            nd += 1;
+        }
+        nd.max(1) as f64 / tr.max(1e-300)
+    }
+
+    /// Compliance blocks `M_ab` of the contact nodes (row-major, `np × np` blocks).
+    fn contact_blocks(&self, nodes: &[Node<D>]) -> Vec<SMatrix<f64, D, D>> {
+        let np = nodes.len();
+        let mut mblk = vec![SMatrix::<f64, D, D>::zeros(); np * np];
+        for (i, ni) in nodes.iter().enumerate() {
+            for (j, nj) in nodes.iter().enumerate() {
+                mblk[i * np + j] = SMatrix::<f64, D, D>::from_fn(|d, e| {
+                    match (self.body.dof[ni.a][d], self.body.dof[nj.a][e]) {
+                        (Some(p), Some(q)) => self.body.minv[(p, q)],
+                        _ => 0.0,
+                    }
+                });
+            }
+        }
+        mblk
     }
 
     /// The enabled obstacle with the smallest gap ≤ `reach` at position `x` (target offsets).
@@ -586,6 +647,9 @@ impl<const D: usize> Engine<D> {
     }
 
     /// Semismooth Newton with an Armijo line search on `½ |Φ|²`; `z` is updated in place.
+    /// With `convex`, it starts from the Tresca fixed point of `z` instead of `z` itself
+    /// (`Diverged` when that has none).
+    #[allow(clippy::too_many_arguments)]
     fn increment_newton(
         &self,
         nodes: &[Node<D>],
@@ -594,6 +658,7 @@ impl<const D: usize> Engine<D> {
         f_ext: &[f64],
         target: &State<D>,
         fs: f64,
+        convex: bool,
         ws: &mut Workspace,
     ) -> Result<Eval<D>, Stall> {
         let np = nodes.len();
@@ -601,17 +666,7 @@ impl<const D: usize> Engine<D> {
         let na = D * np;
         let n = na + nr;
         // Compliance blocks M_ab and rigid-mode rows N_a of the contact nodes.
-        let mut mblk = vec![SMatrix::<f64, D, D>::zeros(); np * np];
-        for (i, ni) in nodes.iter().enumerate() {
-            for (j, nj) in nodes.iter().enumerate() {
-                mblk[i * np + j] = SMatrix::<f64, D, D>::from_fn(|d, e| {
-                    match (self.body.dof[ni.a][d], self.body.dof[nj.a][e]) {
-                        (Some(p), Some(q)) => self.body.minv[(p, q)],
-                        _ => 0.0,
-                    }
-                });
-            }
-        }
+        let mblk = self.contact_blocks(nodes);
         let nmode = |a: usize, d: usize, q: usize| {
             self.body.dof[a][d].map_or(0.0, |p| self.body.modes[(p, q)])
         };
@@ -655,6 +710,24 @@ impl<const D: usize> Engine<D> {
             }
             jac
         };
+        if convex
+            && !matches!(
+                self.tresca_start(
+                    nodes,
+                    z,
+                    u_ext,
+                    f_ext,
+                    target,
+                    &mblk,
+                    fs,
+                    tresca::MAX_ITERATIONS,
+                    ws
+                ),
+                tresca::ConeStart::Settled | tresca::ConeStart::Unsettled
+            )
+        {
+            return Err(Stall::Diverged);
+        }
         let z0 = z.clone();
         let ev0 = self.increment_eval(nodes, z, u_ext, f_ext, target, &mblk, false);
         let mut ev = ev0.clone();
@@ -839,6 +912,170 @@ mod tests {
         /// (max |J − J_fd|, max |J|, stick nodes, slip nodes) of each converged increment.
         pub(super) static FD_LOG: RefCell<Vec<(f64, f64, usize, usize)>> =
             const { RefCell::new(Vec::new()) };
+    }
+
+    /// Runs the Tresca fixed point on the increment of length `h` from `st` along `stage`
+    /// (from the start's forces) and returns the largest Alart–Curnier residual at its limit,
+    /// its forces and the force scale; then the Newton's increment from the same state for
+    /// comparison: max |ΔR| between the two, and the stick / slip counts of the Newton's.
+    fn tresca_vs_newton(
+        eng: &Engine<3>,
+        st: &State<3>,
+        stage: &Stage<3>,
+        h: f64,
+    ) -> (f64, f64, f64, usize, usize) {
+        let mut ws = Workspace::default();
+        let Setup {
+            target,
+            u_ext,
+            f_ext,
+            fs,
+            nodes,
+            z,
+            ..
+        } = eng.increment_setup(st, stage, h);
+        let mblk = eng.contact_blocks(&nodes);
+        let mut zt = z.clone();
+        let r = eng.tresca_start(
+            &nodes,
+            &mut zt,
+            &u_ext,
+            &f_ext,
+            &target,
+            &mblk,
+            fs,
+            tresca::MAX_ITERATIONS,
+            &mut ws,
+        );
+        assert_eq!(r, tresca::ConeStart::Settled);
+        let ev = eng.increment_eval(&nodes, &zt, &u_ext, &f_ext, &target, &mblk, false);
+        let res = ev.phi.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let inc = eng
+            .increment(st, stage, h, &mut ws)
+            .expect("Newton increment");
+        let mut df: f64 = 0.0;
+        for (i, nd) in nodes.iter().enumerate() {
+            let f = inc.state.contacts[nd.a].force;
+            for d in 0..3 {
+                df = df.max((f[d] - zt[3 * i + d]).abs());
+            }
+        }
+        let count = |stick: bool| {
+            inc.state
+                .contacts
+                .iter()
+                .filter(|c| match c.mode {
+                    Mode::Stick { .. } => stick,
+                    Mode::Slip { .. } => !stick,
+                    Mode::Free => false,
+                })
+                .count()
+        };
+        (res, df, fs, count(true), count(false))
+    }
+
+    /// The limit of the Tresca fixed point (module `tresca`) solves the increment's
+    /// Alart–Curnier equations without the Newton, and lands on the Newton's solution: a
+    /// clamped block dragged by a rough sphere into partial slip (stick and slip nodes, sphere
+    /// geometry), and a floating block on four feet under tilted gravity from zero forces
+    /// (the rigid amplitudes come out of the cone program's equilibrium multipliers).
+    #[test]
+    fn tresca_fixed_point_solves_the_increment() {
+        // Clamped block, rough sphere pressed in and dragged.
+        let (r, a_t) = (0.05, 0.005);
+        let h0 = a_t / 3.0;
+        let l = 8.0 * a_t;
+        let xs = graded_sym(h0, 5, 1.6, l);
+        let zs: Vec<f64> = graded(h0, 5, 1.6, l).iter().rev().map(|z| -z).collect();
+        let mesh = box_tets(&xs, &xs, &zs);
+        let mat = softgrasp_fem::Material::new(1e5, 0.3, 1000.0).unwrap();
+        let k = softgrasp_fem::assembly::assemble_stiffness(&mesh, &mat).unwrap();
+        let mut fixed = Vec::new();
+        let mut cand = Vec::new();
+        for (i, x) in mesh.nodes.iter().enumerate() {
+            if x[2] <= -l + 1e-12 {
+                fixed.extend([3 * i, 3 * i + 1, 3 * i + 2]);
+            }
+            if x[2] == 0.0 && (x[0] * x[0] + x[1] * x[1]).sqrt() <= 1.5 * a_t {
+                cand.push(i);
+            }
+        }
+        let body = ElasticBody {
+            stiffness: k,
+            positions: mesh
+                .nodes
+                .iter()
+                .map(|p| Vector3::new(p[0], p[1], p[2]))
+                .collect(),
+            fixed_dofs: fixed,
+            load: vec![0.0; 3 * mesh.nodes.len()],
+            candidates: cand,
+        };
+        let sphere = Obstacle {
+            name: "indenter".into(),
+            shape: Shape::Sphere {
+                center: Vector3::new(0.0, 0.0, r),
+                radius: r,
+            },
+            friction: 0.3,
+            group: Some(0),
+        };
+        let eng = Engine::new(body.condense().unwrap(), vec![sphere], Settings::default()).unwrap();
+        let mut st = eng.initial_state();
+        eng.reset_energy(&mut st);
+        let press = Stage::translate(vec![Vector3::new(0.0, 0.0, -1.0)], a_t * a_t / r);
+        assert!(eng.run_stage(&mut st, &press).status.completed());
+        let drag = Stage::translate(vec![Vector3::new(1.0, 0.0, 0.0)], 4e-5);
+        let (res, df, fs, stick, slip) = tresca_vs_newton(&eng, &st, &drag, 2e-5);
+        assert!(
+            stick > 0 && slip > 0,
+            "partial slip expected: {stick} stick, {slip} slip"
+        );
+        assert!(res <= 1e-6 * fs, "residual {res:e} of {fs:e}");
+        assert!(df <= 1e-6 * fs, "|ΔR| {df:e} of {fs:e}");
+
+        // Floating block on four corner feet, gravity tilted by 0.2 rad (μ = 0.5: it holds).
+        let xs: Vec<f64> = (0..=4).map(|i| 0.01 * i as f64).collect();
+        let zs: Vec<f64> = (0..=2).map(|i| 0.01 * i as f64).collect();
+        let mut mesh = box_tets(&xs, &xs, &zs);
+        for p in mesh.nodes.iter_mut() {
+            let corner = (p[0] == 0.0 || p[0] == 0.04) && (p[1] == 0.0 || p[1] == 0.04);
+            if p[2] == 0.0 && !corner {
+                p[2] = 0.001;
+            }
+        }
+        let mat = softgrasp_fem::Material::new(1e6, 0.3, 1000.0).unwrap();
+        let g = [9.8 * 0.2f64.sin(), 0.0, -9.8 * 0.2f64.cos()];
+        let body = ElasticBody {
+            stiffness: softgrasp_fem::assembly::assemble_stiffness(&mesh, &mat).unwrap(),
+            positions: mesh
+                .nodes
+                .iter()
+                .map(|p| Vector3::new(p[0], p[1], p[2]))
+                .collect(),
+            fixed_dofs: vec![],
+            load: softgrasp_fem::gravity::lumped_gravity(&mesh, mat.density, g),
+            candidates: (0..mesh.nodes.len())
+                .filter(|&i| mesh.nodes[i][2] <= 0.001)
+                .collect(),
+        };
+        let table = Obstacle {
+            name: "table".into(),
+            shape: Shape::Plane {
+                point: Vector3::zeros(),
+                normal: Vector3::new(0.0, 0.0, 1.0),
+            },
+            friction: 0.5,
+            group: None,
+        };
+        let eng = Engine::new(body.condense().unwrap(), vec![table], Settings::default()).unwrap();
+        let mut st = eng.initial_state();
+        eng.reset_energy(&mut st);
+        let (res, df, fs, stick, slip) = tresca_vs_newton(&eng, &st, &Stage::load(1.0), 1.0);
+        assert_eq!(stick + slip, 4, "the four feet carry the block");
+        assert!(stick > 0, "{stick} stick, {slip} slip");
+        assert!(res <= 1e-6 * fs, "residual {res:e} of {fs:e}");
+        assert!(df <= 1e-6 * fs, "|ΔR| {df:e} of {fs:e}");
     }
 
     /// The generalized Jacobian of the increment equations (normal and tangential

@@ -92,12 +92,21 @@ impl<const D: usize> Engine<D> {
                 increment::Stall::Stalled { residual, .. } => *residual,
                 increment::Stall::Diverged => f64::INFINITY,
             };
-            let limit = (0..stalls.len().saturating_sub(2)).any(|i| {
+            let proportional_stalls = (0..stalls.len().saturating_sub(2)).any(|i| {
                 stalls[i..i + 3].windows(2).all(proportional)
                     && stalls[i + 3..]
                         .iter()
                         .all(|(_, s)| residual(s) <= residual(&stalls[i].1))
             });
+            // The other evidence, a certificate: over the two shortest increments tried, no
+            // forces inside the friction cones balance the load at all (the first cone program
+            // of the Tresca start is infeasible), whatever the modes — seen where the Newton's
+            // residual stalls at a plateau instead (a lift test at the onset of gross slip).
+            let limit = proportional_stalls
+                || (stalls.len() >= 2
+                    && stalls[stalls.len() - 2..]
+                        .iter()
+                        .all(|&(h, _)| self.cones_cannot_balance(st, stage, h, ws)));
             if self.settings.trace {
                 ws.trace.push(format!(
                     "increments stalled (limit point: {limit}): {stalls:?}"
