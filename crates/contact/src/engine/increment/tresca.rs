@@ -227,8 +227,7 @@ impl<const D: usize> Engine<D> {
                 })
                 .collect();
             // Frictionless (or zero-bound) tangential components: equalities as well.
-            let tangents: Vec<Vec<SVector<f64, D>>> =
-                normals.iter().map(|n| tangent_basis(n)).collect();
+            let tangents: Vec<Vec<SVector<f64, D>>> = normals.iter().map(tangent_basis).collect();
             let mut extra_zero = 0;
             for i in 0..np {
                 if !frictional[i] {
