@@ -44,6 +44,8 @@ Reduced sweeps:
     --mu 0.34   --radius 0.01            subsets of the friction / radius lists
     --timeout 60                         per-run limit, s
     --resume                             skip the cases whose row is already in results.csv
+    --cases-from OLD.csv                 only the cases that ended solver_breakdown or timeout
+                                         there (--outcomes to pick others)
     --summary-only                       print the summary of an existing results.csv
 
 Python 3 standard library only. Run it niced on a shared machine:
@@ -273,6 +275,10 @@ def main():
     ap.add_argument("--pickup-arg", action="append", default=[], metavar="ARG",
                     help="extra argument for every `pickup` run, repeatable (e.g. --pickup-arg=--no-margins)")
     ap.add_argument("--summary-only", action="store_true", help="summarise OUT/results.csv and exit")
+    ap.add_argument("--cases-from", metavar="CSV",
+                    help="rerun only the cases of an earlier results.csv whose outcome is in --outcomes")
+    ap.add_argument("--outcomes", default="solver_breakdown,timeout",
+                    help="outcomes picked by --cases-from, comma list [%(default)s]")
     a = ap.parse_args()
 
     csv_path = os.path.join(a.out, "results.csv")
@@ -299,6 +305,14 @@ def main():
         os.makedirs(os.path.join(a.out, d), exist_ok=True)
 
     cases = [(o, e, mu, r) for o in objects for e in edges[o] for mu in mus for r in radii]
+    if a.cases_from:
+        wanted = set(x.strip() for x in a.outcomes.split(",") if x.strip())
+        picked = set((row["object"], float(row["edge"]), float(row["mu"]), float(row["R"]))
+                     for row in read_rows(a.cases_from) if row["outcome"] in wanted)
+        cases = [c for c in cases if c in picked]
+        for o in objects:
+            edges[o] = [e for e in edges[o] if any(c[0] == o and c[1] == e for c in cases)]
+        objects = [o for o in objects if edges[o]]
     done = {}
     if a.resume:
         for row in read_rows(csv_path):

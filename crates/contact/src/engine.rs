@@ -70,6 +70,8 @@ enum IncrementOutcome<const D: usize> {
     Accepted(Box<State<D>>),
     /// No equilibrium continues the path (a limit point on a mechanism).
     Limit,
+    /// No quasi-static continuation and no later equilibrium found ([`Would::Jump`]).
+    Jump,
     /// No increment converged, for no physical reason found.
     Failed,
 }

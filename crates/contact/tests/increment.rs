@@ -228,6 +228,32 @@ fn tomato_lift_test_limit_point_is_unsupported() {
     assert_invariants(&r.worst, "tomato lift test");
 }
 
+/// Regression (pickup sweep v7, orange at a 6.14 mm edge, μ = 0.1, R = 5 mm, the lift test
+/// after the 6th squeeze step: the table's share ramped onto the fingers): `CorrectorFailed`
+/// at t = 1.28159. Every increment from that state stalls with a
+/// residual ∝ its length (×4 per quartering from 1.6e-2 to 2.4e-7 of the stage) in the
+/// contact rows — the contacts hold every rigid motion — the Tresca fixed point diverges from
+/// each, and no longer increment reaches a later equilibrium: no quasi-static continuation,
+/// reported as the outcome `Unsupported { would: Jump }` at the last good state (no rigid
+/// motion is free, so none is named), every state within the invariants.
+#[test]
+fn orange_squeeze_without_continuation_is_a_jump() {
+    let r = replay("orange_squeeze_no_continuation.json");
+    let last = r.stages.last().unwrap();
+    let Status::Unsupported {
+        would,
+        param,
+        motion,
+    } = last.status
+    else {
+        panic!("{:?}", last.status);
+    };
+    assert_eq!(would, softgrasp_contact::Would::Jump);
+    assert_eq!(motion, None);
+    assert!((param - 1.28158755927).abs() < 1e-9, "at {param}");
+    assert_invariants(&r.worst, "orange squeeze");
+}
+
 /// Same physics, more candidates: the block's feet alone, or the feet plus every node of its
 /// top face (far from any obstacle), give the same settled forces to 1e-9 relative.
 #[test]

@@ -391,6 +391,7 @@ fn would_text(
     let what = match would {
         softgrasp::contact::Would::Slide => "slide",
         softgrasp::contact::Would::Fall => "fall",
+        softgrasp::contact::Would::Jump => "jump (no quasi-static continuation)",
     };
     match motion {
         Some(m) => format!("{what}: {}", m.describe()),

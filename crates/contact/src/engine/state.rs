@@ -139,6 +139,13 @@ pub enum Would {
     Slide,
     /// Fall away (no contact can hold it).
     Fall,
+    /// Jump: no quasi-static continuation of the path although the contacts hold every rigid
+    /// motion (a frictional instability, e.g. a squeezed body popping out between round
+    /// fingers). The evidence, not a proof: every finite increment from the state, over at
+    /// least three lengths in a row, stalls with a residual in proportion to its length, and
+    /// no longer increment reaches a later equilibrium. In reality the body moves
+    /// dynamically to a new state the quasi-static model cannot follow.
+    Jump,
 }
 
 /// Outcome of a stage.

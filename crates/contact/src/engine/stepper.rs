@@ -72,17 +72,18 @@ impl<const D: usize> Engine<D> {
             // path. Three such increments in a row (h, h/4, h/16) are the evidence; shorter ones
             // after them may stall at a floor of round-off (seen: residual ∝ h from 1e-3 down
             // to 1e-6 of the stage, then 1.4e-7 at 2.4e-7) but must not grow back.
-            let proportional = |w: &[(f64, increment::Stall)]| match (w[0].1, w[1].1) {
+            // (`balanced`: any split of the residual; else the load must be unbalanced.)
+            let proportional = |w: &[(f64, increment::Stall)], any: bool| match (w[0].1, w[1].1) {
                 (
                     increment::Stall::Stalled {
                         residual: r0,
-                        unbalanced: true,
+                        unbalanced: u0,
                     },
                     increment::Stall::Stalled {
                         residual: r1,
-                        unbalanced: true,
+                        unbalanced: u1,
                     },
-                ) => {
+                ) if any || (u0 && u1) => {
                     let ratio = (r0 / r1) / (w[0].0 / w[1].0);
                     r1 > 0.0 && (0.5..=2.0).contains(&ratio)
                 }
@@ -92,12 +93,15 @@ impl<const D: usize> Engine<D> {
                 increment::Stall::Stalled { residual, .. } => *residual,
                 increment::Stall::Diverged => f64::INFINITY,
             };
-            let proportional_stalls = (0..stalls.len().saturating_sub(2)).any(|i| {
-                stalls[i..i + 3].windows(2).all(proportional)
-                    && stalls[i + 3..]
-                        .iter()
-                        .all(|(_, s)| residual(s) <= residual(&stalls[i].1))
-            });
+            let proportional_run = |any: bool| {
+                (0..stalls.len().saturating_sub(2)).any(|i| {
+                    stalls[i..i + 3].windows(2).all(|w| proportional(w, any))
+                        && stalls[i + 3..]
+                            .iter()
+                            .all(|(_, s)| residual(s) <= residual(&stalls[i].1))
+                })
+            };
+            let proportional_stalls = proportional_run(false);
             // The other evidence, a certificate: over the two shortest increments tried, no
             // forces inside the friction cones balance the load at all (the first cone program
             // of the Tresca start is infeasible), whatever the modes — seen where the Newton's
@@ -125,6 +129,15 @@ impl<const D: usize> Engine<D> {
                     return accept(inc, events, ws, st.param, h.min(h_max));
                 }
                 h *= 4.0;
+            }
+            // No later equilibrium either. Where the short increments stalled in proportion
+            // to their length (three in a row, as for the limit point, but with the residual
+            // in the contact rows: the contacts hold every rigid motion, yet no modes continue
+            // the path), the path has no quasi-static continuation: a jump, an outcome (seen:
+            // an orange squeezed at μ = 0.1 between 5 mm fingertips, ×4.00 per quartering
+            // from 1.6e-2 to 2.4e-7 of the stage, the Tresca fixed point diverging at each).
+            if proportional_run(true) {
+                return IncrementOutcome::Jump;
             }
             IncrementOutcome::Failed
         };
@@ -154,6 +167,7 @@ impl<const D: usize> Engine<D> {
                     IncrementOutcome::Limit => {
                         break self.unsupported(st, stage, Some(Would::Slide))
                     }
+                    IncrementOutcome::Jump => break self.unsupported(st, stage, Some(Would::Jump)),
                     IncrementOutcome::Failed => {
                         if let Some(s) = on_fail {
                             break s;
