@@ -93,7 +93,9 @@ impl<const D: usize> Engine<D> {
                 increment::Stall::Stalled { residual, .. } => *residual,
                 increment::Stall::Diverged => f64::INFINITY,
             };
-            let proportional_run = |any: bool| {
+            // Three stalls in a row (by decreasing length) in proportion to their lengths,
+            // none after them higher.
+            let proportional_run = |stalls: &[(f64, increment::Stall)], any: bool| {
                 (0..stalls.len().saturating_sub(2)).any(|i| {
                     stalls[i..i + 3].windows(2).all(|w| proportional(w, any))
                         && stalls[i + 3..]
@@ -101,7 +103,7 @@ impl<const D: usize> Engine<D> {
                             .all(|(_, s)| residual(s) <= residual(&stalls[i].1))
                 })
             };
-            let proportional_stalls = proportional_run(false);
+            let proportional_stalls = proportional_run(&stalls, false);
             // The other evidence, a certificate: over the two shortest increments tried, no
             // forces inside the friction cones balance the load at all (the first cone program
             // of the Tresca start is infeasible), whatever the modes — seen where the Newton's
@@ -125,10 +127,19 @@ impl<const D: usize> Engine<D> {
             let mut h = 4.0 * self.settings.increment_fraction * stage.length;
             let h_max = t_end - st.param;
             while h < 4.0 * h_max {
-                if let Ok(inc) = self.increment(st, stage, h.min(h_max), ws) {
-                    return accept(inc, events, ws, st.param, h.min(h_max));
+                match self.increment(st, stage, h.min(h_max), ws) {
+                    Ok(inc) => return accept(inc, events, ws, st.param, h.min(h_max)),
+                    Err(stall) => stalls.push((h.min(h_max), stall)),
                 }
                 h *= 4.0;
+            }
+            // The longer increments' stalls join the evidence (after repeated fallbacks the
+            // short ones start near the shortest length, too few to show a proportion: seen
+            // two, 9.8e-7 and 2.4e-7 of a tomato's lift test).
+            stalls.sort_by(|a, b| b.0.total_cmp(&a.0));
+            stalls.dedup_by(|a, b| a.0 == b.0);
+            if self.settings.trace {
+                ws.trace.push(format!("increments stalled, longer ones too: {stalls:?}"));
             }
             // No later equilibrium either. Where the short increments stalled in proportion
             // to their length (three in a row, as for the limit point, but with the residual
@@ -136,7 +147,7 @@ impl<const D: usize> Engine<D> {
             // the path), the path has no quasi-static continuation: a jump, an outcome (seen:
             // an orange squeezed at μ = 0.1 between 5 mm fingertips, ×4.00 per quartering
             // from 1.6e-2 to 2.4e-7 of the stage, the Tresca fixed point diverging at each).
-            if proportional_run(true) {
+            if proportional_run(&stalls, true) {
                 return IncrementOutcome::Jump;
             }
             IncrementOutcome::Failed
