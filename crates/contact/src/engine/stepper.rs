@@ -147,6 +147,10 @@ impl<const D: usize> Engine<D> {
             // the path), the path has no quasi-static continuation: a jump, an outcome (seen:
             // an orange squeezed at μ = 0.1 between 5 mm fingertips, ×4.00 per quartering
             // from 1.6e-2 to 2.4e-7 of the stage, the Tresca fixed point diverging at each).
+            // (With the load unbalanced in them all, the merged stalls show a limit point.)
+            if proportional_run(&stalls, false) {
+                return IncrementOutcome::Limit;
+            }
             if proportional_run(&stalls, true) {
                 return IncrementOutcome::Jump;
             }
