@@ -126,6 +126,8 @@ impl<const D: usize> Engine<D> {
             // jump releases is booked as `Energy::snap_dissipation`.
             let mut h = 4.0 * self.settings.increment_fraction * stage.length;
             let h_max = t_end - st.param;
+            // (the short increments' own evidence of a jump, below)
+            let short_run = proportional_run(&stalls, true);
             while h < 4.0 * h_max {
                 match self.increment(st, stage, h.min(h_max), ws) {
                     Ok(inc) => return accept(inc, events, ws, st.param, h.min(h_max)),
@@ -139,7 +141,8 @@ impl<const D: usize> Engine<D> {
             stalls.sort_by(|a, b| b.0.total_cmp(&a.0));
             stalls.dedup_by(|a, b| a.0 == b.0);
             if self.settings.trace {
-                ws.trace.push(format!("increments stalled, longer ones too: {stalls:?}"));
+                ws.trace
+                    .push(format!("increments stalled, longer ones too: {stalls:?}"));
             }
             // No later equilibrium either. Where the short increments stalled in proportion
             // to their length (three in a row, as for the limit point, but with the residual
@@ -147,11 +150,30 @@ impl<const D: usize> Engine<D> {
             // the path), the path has no quasi-static continuation: a jump, an outcome (seen:
             // an orange squeezed at μ = 0.1 between 5 mm fingertips, ×4.00 per quartering
             // from 1.6e-2 to 2.4e-7 of the stage, the Tresca fixed point diverging at each).
-            // (With the load unbalanced in them all, the merged stalls show a limit point.)
-            if proportional_run(&stalls, false) {
+            // On the merged stalls the evidence is stricter: every one of them, from the whole
+            // stage down to the shortest, stalls at the same residual per unit length (within
+            // ×4 of the longest's) — one slope over all lengths, so the start state itself is
+            // where the path ends (a long increment alone stalling ∝ h says only that its far
+            // target has no equilibrium). With the load unbalanced in each: a limit point.
+            let slope = |(h, s): &(f64, increment::Stall)| residual(s) / h;
+            let one_slope = stalls.len() >= 3
+                && stalls.iter().all(|x| {
+                    let q = slope(x) / slope(&stalls[0]);
+                    q.is_finite() && (0.25..=4.0).contains(&q)
+                });
+            let all_unbalanced = stalls.iter().all(|(_, s)| {
+                matches!(
+                    s,
+                    increment::Stall::Stalled {
+                        unbalanced: true,
+                        ..
+                    }
+                )
+            });
+            if one_slope && all_unbalanced {
                 return IncrementOutcome::Limit;
             }
-            if proportional_run(&stalls, true) {
+            if one_slope || short_run {
                 return IncrementOutcome::Jump;
             }
             IncrementOutcome::Failed
