@@ -40,6 +40,22 @@ pub fn box_tets(xs: &[f64], ys: &[f64], zs: &[f64]) -> TetMesh {
     softgrasp_mesh::generate::tensor_box(xs, ys, zs)
 }
 
+/// A 4 × 4 × 2 cm box of 1 cm cells standing on four feet: its base is raised by 1 mm except
+/// at the four corners, so that on a table it rests on four nodes (the raised ones stay clear).
+/// The test block of the incline, settling and increment checks.
+pub fn feet_block() -> TetMesh {
+    let xs: Vec<f64> = (0..=4).map(|i| 0.01 * i as f64).collect();
+    let zs: Vec<f64> = (0..=2).map(|i| 0.01 * i as f64).collect();
+    let mut mesh = box_tets(&xs, &xs, &zs);
+    for p in mesh.nodes.iter_mut() {
+        let corner = (p[0] == 0.0 || p[0] == 0.04) && (p[1] == 0.0 || p[1] == 0.04);
+        if p[2] == 0.0 && !corner {
+            p[2] = 0.001;
+        }
+    }
+    mesh
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -8,15 +8,7 @@ use softgrasp_contact::{Engine, Stage, State, Status};
 
 /// A floating 4 × 4 × 2 cm block on four corner feet, gravity along −z.
 fn block(mu: f64) -> Engine<3> {
-    let xs: Vec<f64> = (0..=4).map(|i| 0.01 * i as f64).collect();
-    let zs: Vec<f64> = (0..=2).map(|i| 0.01 * i as f64).collect();
-    let mut mesh = box_tets(&xs, &xs, &zs);
-    for p in mesh.nodes.iter_mut() {
-        let corner = (p[0] == 0.0 || p[0] == 0.04) && (p[1] == 0.0 || p[1] == 0.04);
-        if p[2] == 0.0 && !corner {
-            p[2] = 0.001;
-        }
-    }
+    let mesh = feet_block();
     floating_on_table(&mesh, 1e6, mu, 0.001)
 }
 

@@ -19,15 +19,7 @@ fn block_with(
     settings: Settings,
     candidate: impl Fn(&[f64; 3]) -> bool,
 ) -> Engine<3> {
-    let xs: Vec<f64> = (0..=4).map(|i| 0.01 * i as f64).collect();
-    let zs: Vec<f64> = (0..=2).map(|i| 0.01 * i as f64).collect();
-    let mut mesh = box_tets(&xs, &xs, &zs);
-    for p in mesh.nodes.iter_mut() {
-        let corner = (p[0] == 0.0 || p[0] == 0.04) && (p[1] == 0.0 || p[1] == 0.04);
-        if p[2] == 0.0 && !corner {
-            p[2] = 0.001;
-        }
-    }
+    let mesh = feet_block();
     let mat = Material::new(1e6, 0.3, 1000.0).unwrap();
     let g = [9.8 * theta.sin(), 0.0, -9.8 * theta.cos()];
     let body = body_from_mesh(&mesh, &mat, g, |_| [false; 3], candidate);

@@ -14,18 +14,7 @@ fn block_on_incline(
     theta: f64,
     mu: f64,
 ) -> (Status, [f64; 3], [f64; 3], softgrasp_contact::Invariants) {
-    let xs: Vec<f64> = (0..=4).map(|i| 0.01 * i as f64).collect();
-    let zs: Vec<f64> = (0..=2).map(|i| 0.01 * i as f64).collect();
-    let mut mesh = box_tets(&xs, &xs, &zs);
-    // Four feet: the base is raised by 1 mm except at its corners, so that the block stands on
-    // four nodes (partial slip of the uphill feet is then the only intermediate state; the
-    // raised nodes stay candidates and must not touch).
-    for p in mesh.nodes.iter_mut() {
-        let corner = (p[0] == 0.0 || p[0] == 0.04) && (p[1] == 0.0 || p[1] == 0.04);
-        if p[2] == 0.0 && !corner {
-            p[2] = 0.001;
-        }
-    }
+    let mesh = feet_block();
     let mat = Material::new(1e6, 0.3, 1000.0).unwrap();
     let g = [9.8 * theta.sin(), 0.0, -9.8 * theta.cos()];
     let body = body_from_mesh(&mesh, &mat, g, |_| [false; 3], |x| x[2] <= 0.001);

@@ -914,6 +914,55 @@ mod tests {
             const { RefCell::new(Vec::new()) };
     }
 
+    /// A clamped graded block with a sphere (R = 5 cm, friction `mu`, stop group 0) pressed
+    /// in to a Hertz radius of 5 mm: the engine and the pressed state.
+    fn pressed_block(mu: f64) -> (Engine<3>, State<3>) {
+        let (r, a_t) = (0.05, 0.005);
+        let h0 = a_t / 3.0;
+        let l = 8.0 * a_t;
+        let xs = graded_sym(h0, 5, 1.6, l);
+        let zs: Vec<f64> = graded(h0, 5, 1.6, l).iter().rev().map(|z| -z).collect();
+        let mesh = box_tets(&xs, &xs, &zs);
+        let mat = softgrasp_fem::Material::new(1e5, 0.3, 1000.0).unwrap();
+        let k = softgrasp_fem::assembly::assemble_stiffness(&mesh, &mat).unwrap();
+        let mut fixed = Vec::new();
+        let mut cand = Vec::new();
+        for (i, x) in mesh.nodes.iter().enumerate() {
+            if x[2] <= -l + 1e-12 {
+                fixed.extend([3 * i, 3 * i + 1, 3 * i + 2]);
+            }
+            if x[2] == 0.0 && (x[0] * x[0] + x[1] * x[1]).sqrt() <= 1.5 * a_t {
+                cand.push(i);
+            }
+        }
+        let body = ElasticBody {
+            stiffness: k,
+            positions: mesh
+                .nodes
+                .iter()
+                .map(|p| Vector3::new(p[0], p[1], p[2]))
+                .collect(),
+            fixed_dofs: fixed,
+            load: vec![0.0; 3 * mesh.nodes.len()],
+            candidates: cand,
+        };
+        let sphere = Obstacle {
+            name: "indenter".into(),
+            shape: Shape::Sphere {
+                center: Vector3::new(0.0, 0.0, r),
+                radius: r,
+            },
+            friction: mu,
+            group: Some(0),
+        };
+        let eng = Engine::new(body.condense().unwrap(), vec![sphere], Settings::default()).unwrap();
+        let mut st = eng.initial_state();
+        eng.reset_energy(&mut st);
+        let press = Stage::translate(vec![Vector3::new(0.0, 0.0, -1.0)], a_t * a_t / r);
+        assert!(eng.run_stage(&mut st, &press).status.completed());
+        (eng, st)
+    }
+
     /// Runs the Tresca fixed point on the increment of length `h` from `st` along `stage`
     /// (from the start's forces) and returns the largest Alart–Curnier residual at its limit,
     /// its forces and the force scale; then the Newton's increment from the same state for
@@ -982,49 +1031,7 @@ mod tests {
     #[test]
     fn tresca_fixed_point_solves_the_increment() {
         // Clamped block, rough sphere pressed in and dragged.
-        let (r, a_t) = (0.05, 0.005);
-        let h0 = a_t / 3.0;
-        let l = 8.0 * a_t;
-        let xs = graded_sym(h0, 5, 1.6, l);
-        let zs: Vec<f64> = graded(h0, 5, 1.6, l).iter().rev().map(|z| -z).collect();
-        let mesh = box_tets(&xs, &xs, &zs);
-        let mat = softgrasp_fem::Material::new(1e5, 0.3, 1000.0).unwrap();
-        let k = softgrasp_fem::assembly::assemble_stiffness(&mesh, &mat).unwrap();
-        let mut fixed = Vec::new();
-        let mut cand = Vec::new();
-        for (i, x) in mesh.nodes.iter().enumerate() {
-            if x[2] <= -l + 1e-12 {
-                fixed.extend([3 * i, 3 * i + 1, 3 * i + 2]);
-            }
-            if x[2] == 0.0 && (x[0] * x[0] + x[1] * x[1]).sqrt() <= 1.5 * a_t {
-                cand.push(i);
-            }
-        }
-        let body = ElasticBody {
-            stiffness: k,
-            positions: mesh
-                .nodes
-                .iter()
-                .map(|p| Vector3::new(p[0], p[1], p[2]))
-                .collect(),
-            fixed_dofs: fixed,
-            load: vec![0.0; 3 * mesh.nodes.len()],
-            candidates: cand,
-        };
-        let sphere = Obstacle {
-            name: "indenter".into(),
-            shape: Shape::Sphere {
-                center: Vector3::new(0.0, 0.0, r),
-                radius: r,
-            },
-            friction: 0.3,
-            group: Some(0),
-        };
-        let eng = Engine::new(body.condense().unwrap(), vec![sphere], Settings::default()).unwrap();
-        let mut st = eng.initial_state();
-        eng.reset_energy(&mut st);
-        let press = Stage::translate(vec![Vector3::new(0.0, 0.0, -1.0)], a_t * a_t / r);
-        assert!(eng.run_stage(&mut st, &press).status.completed());
+        let (eng, st) = pressed_block(0.3);
         let drag = Stage::translate(vec![Vector3::new(1.0, 0.0, 0.0)], 4e-5);
         let (res, df, fs, stick, slip) = tresca_vs_newton(&eng, &st, &drag, 2e-5);
         assert!(
@@ -1035,15 +1042,7 @@ mod tests {
         assert!(df <= 1e-6 * fs, "|ΔR| {df:e} of {fs:e}");
 
         // Floating block on four corner feet, gravity tilted by 0.2 rad (μ = 0.5: it holds).
-        let xs: Vec<f64> = (0..=4).map(|i| 0.01 * i as f64).collect();
-        let zs: Vec<f64> = (0..=2).map(|i| 0.01 * i as f64).collect();
-        let mut mesh = box_tets(&xs, &xs, &zs);
-        for p in mesh.nodes.iter_mut() {
-            let corner = (p[0] == 0.0 || p[0] == 0.04) && (p[1] == 0.0 || p[1] == 0.04);
-            if p[2] == 0.0 && !corner {
-                p[2] = 0.001;
-            }
-        }
+        let mesh = crate::block::feet_block();
         let mat = softgrasp_fem::Material::new(1e6, 0.3, 1000.0).unwrap();
         let g = [9.8 * 0.2f64.sin(), 0.0, -9.8 * 0.2f64.cos()];
         let body = ElasticBody {
@@ -1084,50 +1083,7 @@ mod tests {
     /// frictional sphere drag into partial slip.
     #[test]
     fn increment_jacobian_matches_finite_differences() {
-        let (r, a_t) = (0.05, 0.005);
-        let h0 = a_t / 3.0;
-        let l = 8.0 * a_t;
-        let xs = graded_sym(h0, 5, 1.6, l);
-        let zs: Vec<f64> = graded(h0, 5, 1.6, l).iter().rev().map(|z| -z).collect();
-        let mesh = box_tets(&xs, &xs, &zs);
-        let mat = softgrasp_fem::Material::new(1e5, 0.3, 1000.0).unwrap();
-        let k = softgrasp_fem::assembly::assemble_stiffness(&mesh, &mat).unwrap();
-        let mut fixed = Vec::new();
-        let mut cand = Vec::new();
-        for (i, x) in mesh.nodes.iter().enumerate() {
-            if x[2] <= -l + 1e-12 {
-                fixed.extend([3 * i, 3 * i + 1, 3 * i + 2]);
-            }
-            if x[2] == 0.0 && (x[0] * x[0] + x[1] * x[1]).sqrt() <= 1.5 * a_t {
-                cand.push(i);
-            }
-        }
-        let body = ElasticBody {
-            stiffness: k,
-            positions: mesh
-                .nodes
-                .iter()
-                .map(|p| Vector3::new(p[0], p[1], p[2]))
-                .collect(),
-            fixed_dofs: fixed,
-            load: vec![0.0; 3 * mesh.nodes.len()],
-            candidates: cand,
-        };
-        let sphere = Obstacle {
-            name: "indenter".into(),
-            shape: Shape::Sphere {
-                center: Vector3::new(0.0, 0.0, r),
-                radius: r,
-            },
-            friction: 0.0,
-            group: Some(0),
-        };
-        let mut eng =
-            Engine::new(body.condense().unwrap(), vec![sphere], Settings::default()).unwrap();
-        let mut st = eng.initial_state();
-        eng.reset_energy(&mut st);
-        let press = Stage::translate(vec![Vector3::new(0.0, 0.0, -1.0)], a_t * a_t / r);
-        assert!(eng.run_stage(&mut st, &press).status.completed());
+        let (mut eng, mut st) = pressed_block(0.0);
         eng.set_friction(0, 0.3, &mut st).unwrap();
         FD_LOG.with(|l| l.borrow_mut().clear());
         let drag = Stage::translate(vec![Vector3::new(1.0, 0.0, 0.0)], 4e-5);

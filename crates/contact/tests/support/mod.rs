@@ -5,7 +5,7 @@ use softgrasp_contact::{ElasticBody, Engine, Invariants, Obstacle, Settings};
 use softgrasp_fem::Material;
 use softgrasp_mesh::TetMesh;
 
-pub use softgrasp_contact::block::{box_tets, graded, graded_sym};
+pub use softgrasp_contact::block::{box_tets, feet_block, graded, graded_sym};
 
 /// Builds an elastic body from a tet mesh with gravity `g` (m/s²), fixing all dofs of the
 /// nodes for which `fix(x)` holds (or single axes via `fix_axis(x) -> [bool;3]`).

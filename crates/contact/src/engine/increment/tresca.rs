@@ -228,19 +228,23 @@ impl<const D: usize> Engine<D> {
                 .collect();
             // Frictionless (or zero-bound) tangential components: equalities as well.
             let tangents: Vec<Vec<SVector<f64, D>>> = normals.iter().map(tangent_basis).collect();
+            // One row `scale · vᵀ R_i = rhs` of node i's block.
+            let mut node_row = |i: usize, v: &SVector<f64, D>, scale: f64, rhs: f64| {
+                for d in 0..D {
+                    if v[d] != 0.0 {
+                        ai.push(row);
+                        aj.push(D * i + d);
+                        av.push(scale * v[d]);
+                    }
+                }
+                b.push(rhs);
+                row += 1;
+            };
             let mut extra_zero = 0;
             for i in 0..np {
                 if !frictional[i] {
                     for t in &tangents[i] {
-                        for d in 0..D {
-                            if t[d] != 0.0 {
-                                ai.push(row);
-                                aj.push(D * i + d);
-                                av.push(t[d]);
-                            }
-                        }
-                        b.push(0.0);
-                        row += 1;
+                        node_row(i, t, 1.0, 0.0);
                         extra_zero += 1;
                     }
                 }
@@ -250,15 +254,7 @@ impl<const D: usize> Engine<D> {
             }
             // Normal forces: s = R·n ≥ 0.
             for (i, n) in normals.iter().enumerate() {
-                for d in 0..D {
-                    if n[d] != 0.0 {
-                        ai.push(row);
-                        aj.push(D * i + d);
-                        av.push(-n[d]);
-                    }
-                }
-                b.push(0.0);
-                row += 1;
+                node_row(i, n, -1.0, 0.0);
             }
             cones.push(SupportedConeT::NonnegativeConeT(np));
             // Tresca balls (s_a, T R_a), or the cones (μ R_a·n, T R_a), second-order cones.
@@ -267,28 +263,12 @@ impl<const D: usize> Engine<D> {
                     continue;
                 }
                 if first {
-                    for d in 0..D {
-                        if normals[i][d] != 0.0 {
-                            ai.push(row);
-                            aj.push(D * i + d);
-                            av.push(-slip_bound[i] * normals[i][d]);
-                        }
-                    }
-                    b.push(0.0);
+                    node_row(i, &normals[i], -slip_bound[i], 0.0);
                 } else {
-                    b.push(slip_bound[i] / fs);
+                    node_row(i, &SVector::zeros(), 0.0, slip_bound[i] / fs);
                 }
-                row += 1;
                 for t in &tangents[i] {
-                    for d in 0..D {
-                        if t[d] != 0.0 {
-                            ai.push(row);
-                            aj.push(D * i + d);
-                            av.push(-t[d]);
-                        }
-                    }
-                    b.push(0.0);
-                    row += 1;
+                    node_row(i, t, -1.0, 0.0);
                 }
                 cones.push(SupportedConeT::SecondOrderConeT(D));
             }
