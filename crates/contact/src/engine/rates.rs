@@ -135,7 +135,7 @@ impl<const D: usize> Engine<D> {
     ) -> Result<Sol<D>, SolveFail> {
         ws.solves += 1;
         let a_mat = self.saddle_matrix(rows, ws);
-        let (b, ul) = self.saddle_rhs(st, rows, rhs);
+        let (b, ul) = self.saddle_rhs(st, rows, rhs, ws);
         let x = self.solve_system(ws, &a_mat, &b, false, rows)?.0;
         self.saddle_solution(st, rows, &x, &ul)
     }

@@ -212,17 +212,32 @@ impl<const D: usize> Engine<D> {
         st: &State<D>,
         rows: &[Row<D>],
         rhs: &Rhs,
+        ws: &mut Workspace,
     ) -> (Vec<f64>, Vec<f64>) {
-        let ext = self.ext_load(st, rhs.lam, rhs.beta);
+        let ext = self.ext_load(st, rhs.lam, rhs.beta, ws);
         (self.saddle_rhs_ext(rows, &rhs.targets, &ext), ext.ul)
     }
 
     /// The parts of the right-hand side that depend on the load factors only, not on the
-    /// rows: `M F_ext` (O(m²) with an extra load) and `−Nᵀ F_ext`.
-    pub(super) fn ext_load(&self, st: &State<D>, lam: f64, beta: f64) -> ExtLoad {
+    /// rows: `M F_ext` (O(m²) with an extra load, once per extra load: the workspace keeps
+    /// `M e`) and `−Nᵀ F_ext`.
+    pub(super) fn ext_load(
+        &self,
+        st: &State<D>,
+        lam: f64,
+        beta: f64,
+        ws: &mut Workspace,
+    ) -> ExtLoad {
         let m = self.body.m;
         let me = if beta != 0.0 {
-            self.minv_vec(&st.extra_load)
+            match &ws.extra_minv {
+                Some((e, me)) if *e == st.extra_load => me.clone(),
+                _ => {
+                    let me = self.minv_vec(&st.extra_load);
+                    ws.extra_minv = Some((st.extra_load.clone(), me.clone()));
+                    me
+                }
+            }
         } else {
             vec![0.0; m]
         };

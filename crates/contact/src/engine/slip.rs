@@ -267,7 +267,7 @@ impl<'a, const D: usize> SlipEquations<'a, D> {
             })
             .collect();
         let r0 = slip_rhs(&rows0, st, base, stage);
-        let ext = eng.ext_load(st, r0.lam, r0.beta);
+        let ext = eng.ext_load(st, r0.lam, r0.beta, ws);
         SlipEquations {
             ext,
             eng,

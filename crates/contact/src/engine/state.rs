@@ -383,6 +383,9 @@ pub(crate) struct Workspace {
     pub(crate) trace: Vec<String>,
     /// The last saddle matrix assembled, for reuse by the next ([`SaddleCache`]).
     pub(crate) saddle: Option<SaddleCache>,
+    /// `(e, M e)` for the last extra load `e` seen: `M e` is O(m²) and `e` stays the same
+    /// over a stage (a lift or margin test solves hundreds of systems with it).
+    pub(crate) extra_minv: Option<(Vec<f64>, Vec<f64>)>,
 }
 
 /// The last saddle matrix `[G M H, G N; Nᵀ H, 0]` with the `(node, g)` of each row and the
