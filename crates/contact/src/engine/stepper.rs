@@ -72,7 +72,7 @@ impl<const D: usize> Engine<D> {
             // path. Three such increments in a row (h, h/4, h/16) are the evidence; shorter ones
             // after them may stall at a floor of round-off (seen: residual ∝ h from 1e-3 down
             // to 1e-6 of the stage, then 1.4e-7 at 2.4e-7) but must not grow back.
-            // (`balanced`: any split of the residual; else the load must be unbalanced.)
+            // (`any`: any split of the residual; else the load must be unbalanced in both.)
             let proportional = |w: &[(f64, increment::Stall)], any: bool| match (w[0].1, w[1].1) {
                 (
                     increment::Stall::Stalled {

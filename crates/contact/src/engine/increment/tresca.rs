@@ -151,6 +151,15 @@ impl<const D: usize> Engine<D> {
             max_threads: 1,
             ..DefaultSettings::default()
         };
+        // Right-hand side of the equilibrium rows, −Nᵀ F_ext / fs (the same in every program).
+        let eq_rhs: Vec<f64> = (0..nr)
+            .map(|qm| {
+                let load: f64 = (0..self.body.m)
+                    .map(|p| self.body.modes[(p, qm)] * f_ext[p])
+                    .sum();
+                -load / fs
+            })
+            .collect();
         let mut zc = z.to_vec();
         let mut bounds: Option<Vec<f64>> = None;
         for it in 0..max_iterations {
@@ -172,10 +181,7 @@ impl<const D: usize> Engine<D> {
                         }
                     }
                 }
-                let load: f64 = (0..self.body.m)
-                    .map(|p| self.body.modes[(p, qm)] * f_ext[p])
-                    .sum();
-                b.push(-load / fs);
+                b.push(eq_rhs[qm]);
                 row += 1;
             }
             let mut zero_rows = nr;
@@ -190,6 +196,7 @@ impl<const D: usize> Engine<D> {
                 let gap = o.gap(&x, &off);
                 let n = o.normal(&x, &off);
                 normals.push(n);
+                // (the first program's "bound" is μ itself: it enters the cone's rows)
                 slip_bound[i] = match &bounds {
                     Some(s) => s[i],
                     None => o.friction,
