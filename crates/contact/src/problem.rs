@@ -219,7 +219,9 @@ pub struct RunResult<const D: usize> {
     pub events: Vec<Event>,
     /// Final state.
     pub state: State<D>,
-    /// Worst invariants over the run.
+    /// Worst invariants over the stages' states (each stage's start included; not the
+    /// initial state before the script's first steps, where obstacles the script disables or
+    /// moves may still overlap the body).
     pub worst: Invariants,
     /// Total force of each obstacle on the body at the end (N).
     pub obstacle_forces: Vec<SVector<f64, D>>,
@@ -333,7 +335,7 @@ impl<const D: usize> ContactProblem<D> {
         let mut stages = Vec::new();
         let mut events = Vec::new();
         let mut history = Vec::new();
-        let mut worst = eng.invariants(&st);
+        let mut worst = Invariants::default();
         for step in &self.steps {
             if let Some(r) = apply_step(&mut eng, &mut st, step)? {
                 worst = crate::engine::worst_of(worst, r.worst);

@@ -205,3 +205,44 @@ fn engine_tolerances_are_settings() {
                 .contains("\"trace\":true")
     );
 }
+
+/// The run's worst invariants are over the stages' states: an obstacle that overlaps the body
+/// at its reference position but is disabled by the script before any stage is no
+/// penetration of the run (a pickup's fingers are placed for the settled shape and disabled
+/// while it settles; a refined mesh's surface node inside one was once reported as a 0.19 mm
+/// penetration of a successful pickup). Enabled in a stage, the same overlap is reported.
+#[test]
+fn an_obstacle_disabled_before_the_first_stage_is_no_penetration() {
+    let mut p = indentation_problem();
+    // a plane cutting 1 mm into the block's top face
+    p.obstacles.push(Obstacle {
+        name: "overlap".into(),
+        shape: Shape::Plane {
+            point: v3(0.0, 0.0, -1e-3),
+            normal: v3(0.0, 0.0, -1.0),
+        },
+        friction: 0.0,
+        group: None,
+    });
+    let steps = p.steps.clone();
+    p.steps = vec![Step::SetEnabled {
+        obstacle: 1,
+        enabled: false,
+    }];
+    p.steps.extend(steps.iter().take(1).cloned());
+    let r = p.run().unwrap();
+    assert!(r.stages.iter().all(|s| s.status.completed()));
+    assert!(
+        r.worst.penetration < 1e-12,
+        "penetration {:e} m of an obstacle out of the problem",
+        r.worst.penetration
+    );
+    // kept in the problem, the overlap is the run's (1 mm at the top face's candidates)
+    p.steps = steps.iter().take(1).cloned().collect();
+    let r = p.run().unwrap();
+    assert!(
+        (r.worst.penetration - 1e-3).abs() < 1e-4,
+        "penetration {:e} m",
+        r.worst.penetration
+    );
+}

@@ -74,7 +74,11 @@ pub struct Run<const D: usize> {
     pub script: Vec<Step<D>>,
     /// Every event so far.
     pub events: Vec<Event>,
-    /// Worst invariants over every accepted state.
+    /// Worst invariants over every accepted state of the stages run so far (each stage's
+    /// start state included). The engine's initial state is not one of them: it has every
+    /// obstacle enabled at its reference position, where a finger placed for the settled
+    /// shape may overlap the body before the script disables it (seen: 0.19 mm on a refined
+    /// bun, reported as a breakdown of a successful pickup).
     pub worst: Invariants,
     /// Homotopy fallbacks used so far (slip-angle solves Newton could not do).
     pub homotopy_fallbacks: usize,
@@ -110,7 +114,7 @@ impl<const D: usize> Run<D> {
         }
         let mut st = eng.initial_state();
         eng.reset_energy(&mut st);
-        let worst = eng.invariants(&st);
+        let worst = Invariants::default();
         Ok(Run {
             eng,
             roles,
