@@ -210,7 +210,7 @@ fn engine_tolerances_are_settings() {
 /// at its reference position but is disabled by the script before any stage is no
 /// penetration of the run (a pickup's fingers are placed for the settled shape and disabled
 /// while it settles; a refined mesh's surface node inside one was once reported as a 0.19 mm
-/// penetration of a successful pickup). Enabled in a stage, the same overlap is reported.
+/// penetration, a breakdown of that pickup). Enabled in a stage, the same overlap is reported.
 #[test]
 fn an_obstacle_disabled_before_the_first_stage_is_no_penetration() {
     let mut p = indentation_problem();

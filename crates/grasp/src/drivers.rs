@@ -78,7 +78,7 @@ pub struct Run<const D: usize> {
     /// start state included). The engine's initial state is not one of them: it has every
     /// obstacle enabled at its reference position, where a finger placed for the settled
     /// shape may overlap the body before the script disables it (seen: 0.19 mm on a refined
-    /// bun, reported as a breakdown of a successful pickup).
+    /// bun, reported as a breakdown of its pickup).
     pub worst: Invariants,
     /// Homotopy fallbacks used so far (slip-angle solves Newton could not do).
     pub homotopy_fallbacks: usize,
