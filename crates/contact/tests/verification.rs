@@ -492,6 +492,23 @@ fn homotopy_fallback_reproduces_the_newton_slip_path() {
     );
     assert!(du <= 1e-9 * us && df <= 1e-9 * fs);
     let _ = eng;
+    // Above `homotopy_max_unknowns` the fallback is not tried (the step is shortened at
+    // once, as after a failed try). Over the drag's first two events with the same forced
+    // Newton: tries under the default cap, none with the cap at 0.
+    let tries = |cap: usize| {
+        let forced = Settings {
+            max_direction_iterations: 1,
+            ..Settings::default()
+        };
+        let (mut eng, mut st) = indented_block(false, forced);
+        eng.settings.homotopy_max_unknowns = cap;
+        eng.settings.max_events = 2;
+        let r = eng.run_stage(&mut st, &Stage::translate(vec![v3(1.0, 0.0, 0.0)], 4e-5));
+        r.homotopy_fallbacks + r.homotopy_failures
+    };
+    assert!(tries(Settings::default().homotopy_max_unknowns) > 0);
+    let r_c = tries(0);
+    assert_eq!(r_c, 0);
 }
 
 /// A rigid circle (cylinder, radius R = 50 mm) above a plane-stress block (E = 1e5 Pa,

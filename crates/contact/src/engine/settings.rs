@@ -36,6 +36,13 @@ pub struct Settings {
     /// When the slip-angle Newton fails, track its equations by homotopy continuation
     /// (`softgrasp_homotopy`) before shortening the step (default: true).
     pub homotopy_fallback: bool,
+    /// The homotopy fallback is tried only on slip equations of at most this many unknowns
+    /// (saddle unknowns plus slip angles; default: 200). Its tracker factors the dense complex
+    /// Jacobian a few times per step for up to 300 steps: measured, 0.3–3 s per pickup at the
+    /// 20–42 unknowns of finger contacts (15–35 % of the tries rescue the step), but 54 s per
+    /// try at the ~808 of a refined bun's lift on ~280 table contacts, where both tries failed
+    /// (docs/contact.md). Above the cap the step is shortened at once, as after a failed try.
+    pub homotopy_max_unknowns: usize,
     /// Keep a copy of the state after every segment with an event (default: false).
     pub record_states: bool,
     /// Where the event-driven stepper finds no consistent mode set (a mode-search cycle, or
@@ -88,6 +95,7 @@ impl Default for Settings {
             max_corrector_iterations: 40,
             max_direction_iterations: 30,
             homotopy_fallback: true,
+            homotopy_max_unknowns: 200,
             record_states: false,
             incremental_fallback: true,
             increment_fraction: 1e-3,

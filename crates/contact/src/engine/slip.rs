@@ -131,7 +131,10 @@ impl<const D: usize> Engine<D> {
         let start: Vec<Option<SlipGeom<D>>> = geom.to_vec();
         let x_start = x.clone();
         let mut last_step = eq.newton(geom, &mut x, ws);
-        if last_step > 1e-6 && self.settings.homotopy_fallback {
+        if last_step > 1e-6
+            && self.settings.homotopy_fallback
+            && eq.n + eq.nd <= self.settings.homotopy_max_unknowns
+        {
             // Newton failed: continue from the start z₀ = (x₀, θ = 0) by the Newton homotopy
             // H(z, t) = R(z) − (1 − t) R(z₀), whose t = 0 solution is known and whose t = 1
             // solutions are those of R.
