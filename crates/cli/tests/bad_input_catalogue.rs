@@ -244,6 +244,7 @@ const CASES: &[(&[&str], &str)] = &[
         "radius = -0.01: must be finite and > 0 (m)",
     ),
     (&["pickup", "--radius", "0"], "radius = 0:"),
+    (&["pickup", "--refine", "9"], "refine = 9: at most 3 levels"),
     (
         &["pickup", "--mu", "-0.1"],
         "mu = -0.1: a friction coefficient must be finite and ≥ 0",

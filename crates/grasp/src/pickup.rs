@@ -102,7 +102,7 @@ pub struct PickupSettings {
     pub rest_shape: bool,
     /// Levels of local refinement (longest-edge bisection, each halving the edge length) of
     /// the surface tets near the fingertips' paths, so that a contact patch spans more nodes
-    /// (default: 0, the mesh as given).
+    /// (default: 0, the mesh as given; at most [`MAX_REFINE`]).
     pub refine: usize,
     /// Reruns allowed when a non-candidate node penetrates an obstacle (default: 3).
     pub max_reruns: usize,
@@ -252,6 +252,14 @@ impl PickupSettings {
                 self.lift_test_factor
             )));
         }
+        if self.refine > MAX_REFINE {
+            return Err(GraspError::input(format!(
+                "refine = {}: at most {MAX_REFINE} levels (each multiplies the tets by about 4: \
+                 the tomato has 2.2k at 0, 9.4k at 1 and 40k at 2; 9 levels asked for a \
+                 43 GB allocation)",
+                self.refine
+            )));
+        }
         if self.rest_facet.is_some() && self.orientation.is_some() {
             return Err(GraspError::input(
                 "rest_facet and orientation are exclusive: give one",
@@ -271,6 +279,9 @@ impl PickupSettings {
         Ok(())
     }
 }
+
+/// Most levels of local refinement [`PickupSettings::validate`] accepts.
+pub const MAX_REFINE: usize = 3;
 
 /// How the body was put on the table.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -74,6 +74,10 @@ pub struct Args {
     /// Lift height after a passed lift test, m [0.005].
     #[arg(long, allow_negative_numbers = true)]
     pub lift_height: Option<f64>,
+    /// Levels of local refinement of the mesh near the fingertips' paths (each halves the
+    /// edge there; more nodes under each fingertip, several times the time) [0].
+    #[arg(long)]
+    pub refine: Option<usize>,
     /// Resting facet by stability rank, 0 = most stable [keep a resting body, else 0].
     #[arg(long)]
     pub rest_facet: Option<usize>,
@@ -191,6 +195,7 @@ fn settings_from(a: &Args) -> anyhow::Result<PickupSettings> {
     set_opt!(s.max_depth, a.max_depth);
     set!(s.max_strain, a.max_strain);
     set!(s.lift_height, a.lift_height);
+    set!(s.refine, a.refine);
     if a.rest_facet.is_some() {
         s.rest_facet = a.rest_facet;
         s.orientation = None;
@@ -276,6 +281,13 @@ pub fn run(a: Args, ctx: &Ctx) -> anyhow::Result<ExitCode> {
     } else if matches!(res.reason, Some(pickup::FailReason::SolverBreakdown { .. })) {
         ctx.say("rerun with --dump FILE to keep the failing stage for `softgrasp contact replay`");
     }
+    if let Some(h) = refine_hint(
+        res.reason.as_ref(),
+        res.steps.last().map(|s| s.contacts),
+        settings.refine,
+    ) {
+        ctx.say(h);
+    }
     if res
         .margins
         .as_ref()
@@ -289,6 +301,30 @@ pub fn run(a: Args, ctx: &Ctx) -> anyhow::Result<ExitCode> {
         .with_timing("time_s", secs);
     write_json(a.json.as_deref(), env)?;
     Ok(outcome(res.success))
+}
+
+/// A hint after a lift test that broke down on a grip of at most four nodes per fingertip
+/// (the default meshes' regime) without local refinement: the breakdowns traced there are
+/// grips on one sticking node per fingertip, whose rotation about the grip axis is held only by
+/// nodes carrying ~1e-6 of the grip force, on which the engine's mode determination fails
+/// (docs/contact.md, limitations); `refine = 1` puts more nodes under each fingertip (seen: the
+/// steamed bun at an 8.8 mm edge, μ = 1, R = 5 mm, 3 nodes per fingertip of which one sticks,
+/// and the football at 7.5 mm, R = 10 mm, then end physically).
+fn refine_hint(
+    reason: Option<&pickup::FailReason>,
+    contacts: Option<[usize; 3]>,
+    refine: usize,
+) -> Option<String> {
+    let Some(pickup::FailReason::SolverBreakdown { stage, .. }) = reason else {
+        return None;
+    };
+    let [c1, c2, _] = contacts?;
+    (stage.starts_with("lift test") && refine == 0 && c1.min(c2) <= 4).then(|| {
+        format!(
+            "hint: the grip rests on {c1} and {c2} node(s) per fingertip; `--refine 1` puts more \
+             nodes under each (docs/commands/pickup.md, \"Local refinement\")"
+        )
+    })
 }
 
 fn summarize(res: &PickupResult, setup: &PickupSetup, ctx: &Ctx) {
@@ -704,4 +740,32 @@ fn write_picture(dir: &Path, setup: &PickupSetup, res: &PickupResult) -> anyhow:
         files += 1;
     }
     Ok(files)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_lift_test_breakdown_on_a_one_node_grip_hints_at_refinement() {
+        let breakdown = |stage: &str| pickup::FailReason::SolverBreakdown {
+            stage: stage.into(),
+            status: softgrasp::contact::Status::CorrectorFailed { param: 1.0 },
+        };
+        let lift = breakdown("lift test after squeeze 7");
+        let hint = refine_hint(Some(&lift), Some([3, 3, 0]), 0).expect("a hint");
+        assert!(
+            hint.contains("3 and 3 node(s)") && hint.contains("--refine 1"),
+            "{hint}"
+        );
+        // not with refinement on, not on a many-node grip, not for another stage or reason
+        assert!(refine_hint(Some(&lift), Some([1, 1, 0]), 1).is_none());
+        assert!(refine_hint(Some(&lift), Some([5, 9, 0]), 0).is_none());
+        assert!(refine_hint(Some(&breakdown("squeeze 3")), Some([1, 1, 9]), 0).is_none());
+        let depth = pickup::FailReason::DepthLimit {
+            by: "travel".into(),
+        };
+        assert!(refine_hint(Some(&depth), Some([1, 1, 0]), 0).is_none());
+        assert!(refine_hint(None, Some([1, 1, 0]), 0).is_none());
+    }
 }
