@@ -390,3 +390,28 @@ fn orange_squeeze_stick_slip_cycle_now_completes() {
     assert!(last.increments >= 1, "the increments are what carry it");
     assert_invariants(&r.worst, "orange squeeze");
 }
+
+/// Open (issue #11; docs/contact.md, limitations): the lift test of a steamed bun (pickup
+/// sweep v7/v10, 2.6k tets at an 8.8 mm edge, μ = 1, R = 5 mm, after squeeze 7) on a grip of
+/// one sticking node per fingertip. The rotation about the line through the two is held only by
+/// a slipping node at 5.5e-8 N (1e-6 of the grip force) while gravity's torque about that line
+/// grows with the table's transfer; that node cycles C ↔ D in the mode search and the
+/// increments stall on the mechanism, so the stage ends `ModeSearchFailed` at t = 1.05575.
+/// Whether the body turns in the grip (a loss of support) or friction wedges that node is not
+/// decided by anything the engine has yet. The test states what a fix must give: a physical
+/// status within the invariants.
+#[test]
+#[ignore = "open: the one-node-per-fingertip lift test still breaks down (docs/contact.md, limitations)"]
+fn bun_lift_test_on_a_one_node_grip_ends_physically() {
+    let r = replay("bun_lift_test_one_node_grip.json");
+    let last = r.stages.last().unwrap();
+    assert!(
+        matches!(
+            last.status,
+            Status::Completed | Status::Stopped { .. } | Status::Unsupported { .. }
+        ),
+        "{:?}",
+        last.status
+    );
+    assert_invariants(&r.worst, "bun lift test");
+}
