@@ -1,6 +1,10 @@
 //! Structured tetrahedral blocks graded toward a corner or a plane: the reference geometry of
 //! the indentation tests and benchmarks (a large block refined near the contact).
+use nalgebra::Vector3;
+use softgrasp_fem::Material;
 use softgrasp_mesh::TetMesh;
+
+use crate::{ContactError, ElasticBody};
 
 /// Node coordinates `0 = x₀ < x₁ < …`: `n_uniform` cells of size `h0`, then cells growing by
 /// `ratio` until `total` (the last cell is stretched to end exactly at `total`).
@@ -69,4 +73,41 @@ mod tests {
         assert!((m.volume() - 2.0 * 2.0 * 1.0).abs() < 1e-12);
         assert!((0..m.tets.len()).all(|e| m.tet_volume(e) > 0.0));
     }
+}
+
+/// An elastic body on a tet mesh under gravity `g` (m/s²): the dofs of axis `d` of node `x`
+/// are fixed where `fix_axis(x)[d]`, and the nodes where `candidate(x)` are the contact
+/// candidates. The assembly's error (a degenerate tet) is returned.
+pub fn body_from_mesh(
+    mesh: &TetMesh,
+    mat: &Material,
+    g: [f64; 3],
+    fix_axis: impl Fn(&[f64; 3]) -> [bool; 3],
+    candidate: impl Fn(&[f64; 3]) -> bool,
+) -> Result<ElasticBody<3>, ContactError> {
+    let k = softgrasp_fem::assembly::assemble_stiffness(mesh, mat)?;
+    let load = softgrasp_fem::gravity::lumped_gravity(mesh, mat.density, g);
+    let mut fixed = Vec::new();
+    let mut cand = Vec::new();
+    for (i, x) in mesh.nodes.iter().enumerate() {
+        for (d, f) in fix_axis(x).into_iter().enumerate() {
+            if f {
+                fixed.push(3 * i + d);
+            }
+        }
+        if candidate(x) {
+            cand.push(i);
+        }
+    }
+    Ok(ElasticBody {
+        stiffness: k,
+        positions: mesh
+            .nodes
+            .iter()
+            .map(|p| Vector3::new(p[0], p[1], p[2]))
+            .collect(),
+        fixed_dofs: fixed,
+        load,
+        candidates: cand,
+    })
 }

@@ -924,28 +924,14 @@ mod tests {
         let zs: Vec<f64> = graded(h0, 5, 1.6, l).iter().rev().map(|z| -z).collect();
         let mesh = box_tets(&xs, &xs, &zs);
         let mat = softgrasp_fem::Material::new(1e5, 0.3, 1000.0).unwrap();
-        let k = softgrasp_fem::assembly::assemble_stiffness(&mesh, &mat).unwrap();
-        let mut fixed = Vec::new();
-        let mut cand = Vec::new();
-        for (i, x) in mesh.nodes.iter().enumerate() {
-            if x[2] <= -l + 1e-12 {
-                fixed.extend([3 * i, 3 * i + 1, 3 * i + 2]);
-            }
-            if x[2] == 0.0 && (x[0] * x[0] + x[1] * x[1]).sqrt() <= 1.5 * a_t {
-                cand.push(i);
-            }
-        }
-        let body = ElasticBody {
-            stiffness: k,
-            positions: mesh
-                .nodes
-                .iter()
-                .map(|p| Vector3::new(p[0], p[1], p[2]))
-                .collect(),
-            fixed_dofs: fixed,
-            load: vec![0.0; 3 * mesh.nodes.len()],
-            candidates: cand,
-        };
+        let body = crate::block::body_from_mesh(
+            &mesh,
+            &mat,
+            [0.0; 3],
+            |x| [x[2] <= -l + 1e-12; 3],
+            |x| x[2] == 0.0 && (x[0] * x[0] + x[1] * x[1]).sqrt() <= 1.5 * a_t,
+        )
+        .unwrap();
         let sphere = Obstacle {
             name: "indenter".into(),
             shape: Shape::Sphere {

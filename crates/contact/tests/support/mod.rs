@@ -7,8 +7,7 @@ use softgrasp_mesh::TetMesh;
 
 pub use softgrasp_contact::block::{box_tets, feet_block, graded, graded_sym};
 
-/// Builds an elastic body from a tet mesh with gravity `g` (m/s²), fixing all dofs of the
-/// nodes for which `fix(x)` holds (or single axes via `fix_axis(x) -> [bool;3]`).
+/// [`softgrasp_contact::block::body_from_mesh`] for a test (the blocks assemble).
 pub fn body_from_mesh(
     mesh: &TetMesh,
     mat: &Material,
@@ -16,32 +15,7 @@ pub fn body_from_mesh(
     fix_axis: impl Fn(&[f64; 3]) -> [bool; 3],
     candidate: impl Fn(&[f64; 3]) -> bool,
 ) -> ElasticBody<3> {
-    let k = softgrasp_fem::assembly::assemble_stiffness(mesh, mat).expect("assembly");
-    let load = softgrasp_fem::gravity::lumped_gravity(mesh, mat.density, g);
-    let mut fixed = Vec::new();
-    let mut cand = Vec::new();
-    for (i, x) in mesh.nodes.iter().enumerate() {
-        let f = fix_axis(x);
-        for d in 0..3 {
-            if f[d] {
-                fixed.push(3 * i + d);
-            }
-        }
-        if candidate(x) {
-            cand.push(i);
-        }
-    }
-    ElasticBody {
-        stiffness: k,
-        positions: mesh
-            .nodes
-            .iter()
-            .map(|p| Vector3::new(p[0], p[1], p[2]))
-            .collect(),
-        fixed_dofs: fixed,
-        load,
-        candidates: cand,
-    }
+    softgrasp_contact::block::body_from_mesh(mesh, mat, g, fix_axis, candidate).expect("assembly")
 }
 
 /// The stiffness triplets of axial springs of stiffness `k` (N/m) along `edges` between the
