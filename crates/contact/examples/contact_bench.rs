@@ -5,7 +5,7 @@
 //! `cargo run --release -p softgrasp-contact --example contact_bench -- 3 4 6`
 use nalgebra::Vector3;
 use softgrasp_contact::block::{box_tets, graded};
-use softgrasp_contact::{ElasticBody, Engine, Obstacle, Settings, Shape, Stage};
+use softgrasp_contact::{Engine, Obstacle, Settings, Shape, Stage};
 use softgrasp_fem::Material;
 use std::time::Instant;
 
@@ -27,36 +27,23 @@ fn main() {
         let mesh = box_tets(&xs, &xs, &zs);
         let mat = Material::new(1e5, 0.3, 1000.0).unwrap();
         let t0 = Instant::now();
-        let k = softgrasp_fem::assembly::assemble_stiffness(&mesh, &mat).unwrap();
-        let mut fixed = Vec::new();
-        let mut cand = Vec::new();
-        for (i, p) in mesh.nodes.iter().enumerate() {
-            if p[2] <= -l + 1e-12 {
-                fixed.extend([3 * i, 3 * i + 1, 3 * i + 2]);
-                continue;
-            }
-            if p[0] == 0.0 {
-                fixed.push(3 * i);
-            }
-            if p[1] == 0.0 {
-                fixed.push(3 * i + 1);
-            }
-            if p[2] == 0.0 && (p[0] * p[0] + p[1] * p[1]).sqrt() <= 1.6 * a {
-                cand.push(i);
-            }
-        }
+        // bottom clamped, symmetry planes x = 0 and y = 0, no gravity
+        let body = softgrasp_contact::block::body_from_mesh(
+            &mesh,
+            &mat,
+            [0.0; 3],
+            |p| {
+                if p[2] <= -l + 1e-12 {
+                    [true; 3]
+                } else {
+                    [p[0] == 0.0, p[1] == 0.0, false]
+                }
+            },
+            |p| p[2] == 0.0 && (p[0] * p[0] + p[1] * p[1]).sqrt() <= 1.6 * a,
+        )
+        .unwrap();
+        let cand = body.candidates.clone();
         let n = mesh.nodes.len();
-        let body = ElasticBody {
-            stiffness: k,
-            positions: mesh
-                .nodes
-                .iter()
-                .map(|p| Vector3::new(p[0], p[1], p[2]))
-                .collect(),
-            fixed_dofs: fixed,
-            load: vec![0.0; 3 * n],
-            candidates: cand.clone(),
-        };
         let sphere = Obstacle {
             name: "indenter".into(),
             shape: Shape::Sphere {

@@ -60,21 +60,6 @@ pub fn feet_block() -> TetMesh {
     mesh
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn graded_box_fills_its_volume() {
-        let xs = graded(0.1, 3, 1.5, 2.0);
-        assert_eq!(*xs.last().unwrap(), 2.0);
-        assert!(xs.windows(2).all(|w| w[1] > w[0]));
-        let m = box_tets(&xs, &graded_sym(0.1, 2, 1.3, 1.0), &[0.0, 0.5, 1.0]);
-        assert!((m.volume() - 2.0 * 2.0 * 1.0).abs() < 1e-12);
-        assert!((0..m.tets.len()).all(|e| m.tet_volume(e) > 0.0));
-    }
-}
-
 /// An elastic body on a tet mesh under gravity `g` (m/s²): the dofs of axis `d` of node `x`
 /// are fixed where `fix_axis(x)[d]`, and the nodes where `candidate(x)` are the contact
 /// candidates. The assembly's error (a degenerate tet) is returned.
@@ -110,4 +95,19 @@ pub fn body_from_mesh(
         load,
         candidates: cand,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn graded_box_fills_its_volume() {
+        let xs = graded(0.1, 3, 1.5, 2.0);
+        assert_eq!(*xs.last().unwrap(), 2.0);
+        assert!(xs.windows(2).all(|w| w[1] > w[0]));
+        let m = box_tets(&xs, &graded_sym(0.1, 2, 1.3, 1.0), &[0.0, 0.5, 1.0]);
+        assert!((m.volume() - 2.0 * 2.0 * 1.0).abs() < 1e-12);
+        assert!((0..m.tets.len()).all(|e| m.tet_volume(e) > 0.0));
+    }
 }
